@@ -1,0 +1,1 @@
+"""cocotb test benches (under Verilator) for the NeuroPod gateware, run from pytest."""
