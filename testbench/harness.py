@@ -60,14 +60,16 @@ def verilator_env():
 
 
 def ports(component):
-    """The component's ports as ``(verilog_name, width, is_input)``, clock and reset first.
+    """The ports as ``(verilog_name, width, is_input, init)``, clock and reset first.
 
     Names follow Amaranth's Verilog back end: signature paths joined with ``__``.
     """
-    result = [("clk", 1, True), ("rst", 1, True)]
+    result = [("clk", 1, True, 0), ("rst", 1, True, 1)]
     for path, member, value in component.signature.flatten(component):
         name = "__".join(str(part) for part in path)
-        result.append((name, Value.cast(value).shape().width, member.flow == wiring.In))
+        value = Value.cast(value)
+        init = value.init if hasattr(value, "init") else 0
+        result.append((name, value.shape().width, member.flow == wiring.In, int(init)))
     return result
 
 
@@ -84,12 +86,12 @@ def _wrapper(name, port_list, half_period_ps):
         "  always @(posedge clk) cycle <= cycle + 64'd1;",
     ]
     conns = []
-    for pname, width, is_input in port_list:
+    for pname, width, is_input, init in port_list:
         rng = f"[{width - 1}:0] " if width > 1 else ""
         if pname not in ("clk", "rst"):
             kind = "reg" if is_input else "wire"
-            init = f" = {width}'d0" if is_input else ""
-            lines.append(f"  {kind} {rng}{pname}{init};")
+            value = f" = {width}'d{init}" if is_input else ""   # inputs idle at their init
+            lines.append(f"  {kind} {rng}{pname}{value};")
         conns.append(f"    .{pname}({pname})")
     lines.append(f"  {name} dut (")
     lines.append(",\n".join(conns))

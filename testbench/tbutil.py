@@ -31,8 +31,18 @@ async def reset(dut, cycles=3):
     dut.rst.value = 0
 
 
-async def edge_cycle(signal, dut, rising=True):
-    """Wait for ``signal`` to rise (or fall) and return the clock edge number it changed at."""
-    await (RisingEdge(signal) if rising else FallingEdge(signal))
-    await ReadOnly()
-    return now(dut)
+async def edge_cycle(signal, dut, rising=True, bit=None):
+    """Wait for ``signal`` (or its ``bit``) to rise (or fall); return the edge number.
+
+    The number is the wrapper's cycle counter, which counts rising clock edges: a value
+    that changes at edge k reads k. A signal already at the level waited for counts as
+    changed now (so a combinational output is not missed).
+    """
+    want = 1 if rising else 0
+    while True:
+        await ReadOnly()
+        value = int(signal.value)
+        level = (value >> bit) & 1 if bit is not None else value
+        if level == want:
+            return now(dut)
+        await signal.value_change

@@ -1,0 +1,126 @@
+"""AER out and AER in: 16-bit address events over a 4-phase REQ/ACK handshake.
+
+Ref: SPEC.md section 6 (the SpiNNaker team's AER bridge): 16-bit data, 4-phase
+handshake, REQ and ACK both active low, data stable from REQ asserted until ACK asserted.
+
+The two ends are declared once, from the initiator's side (:data:`Bus`), and flipped at
+the receiver. Inside the FPGA events move as :mod:`amaranth.lib.stream` streams; the
+asynchronous handshake lives only on these block boundaries, as in the paper.
+"""
+
+from amaranth import *
+from amaranth.lib import cdc, stream, wiring
+from amaranth.lib.wiring import In, Out
+
+__all__ = ["Bus", "Sender", "Receiver"]
+
+#: An AER bus seen from the sender: ``req_n`` and ``data`` out, ``ack_n`` in.
+Bus = wiring.Signature({
+    "req_n": Out(1, init=1),
+    "ack_n": In(1, init=1),
+    "data": Out(16),
+})
+
+
+class Sender(wiring.Component):
+    """AER out: sends the selected gait as one AER event per gait change.
+
+    On ``new_mode`` the event ``base + gait`` is sent. While a handshake is in flight a
+    further gait change is remembered (one flag, not a queue): when the bus is free, the
+    gait then selected -- the newest -- is sent. Intermediate gaits that were overtaken
+    are not sent: SpiNNaker only needs to know the gait the user finally chose.
+
+    The ``ack_n`` input comes from another clock domain and passes a 2-flop synchroniser.
+    A new request starts only once ``ack_n`` is seen released, so after a reset in the
+    middle of a handshake the far end finishes its half before the next event.
+
+    Parameters
+    ----------
+    base : int
+        AER address of gait 0 (walk); gait g is sent as ``base + g``.
+
+    Members
+    -------
+    gait : In(2)
+        The selected gait (from the selector).
+    new_mode : In(1)
+        One-cycle strobe: the gait changed.
+    aer : Out(Bus)
+        The AER bus.
+    busy : Out(1)
+        A handshake is in flight.
+    """
+
+    gait: In(2)
+    new_mode: In(1)
+    aer: Out(Bus)
+    busy: Out(1)
+
+    def __init__(self, base=0):
+        if not isinstance(base, int) or not 0 <= base <= 0xffff - 3:
+            raise ValueError(f"AER base address must be an integer in 0..0xfffc, not {base!r}")
+        self.base = base
+        super().__init__()
+
+    def elaborate(self, platform):
+        m = Module()
+        ack = Signal(init=1)                       # synchronised, active low
+        m.submodules.ack_sync = cdc.FFSynchronizer(self.aer.ack_n, ack, init=1)
+
+        pending = Signal()                         # a gait change not yet sent
+        sent = Signal(2)                           # the gait on the bus
+        release = Signal()                         # waiting for ack_n to go high
+        m.d.comb += [
+            self.aer.data.eq(self.base + sent),
+            self.busy.eq(~self.aer.req_n | release),
+        ]
+
+        with m.If(self.new_mode):
+            m.d.sync += pending.eq(1)
+        with m.If(self.aer.req_n & ~release):
+            # Idle: start when there is something to send and the far end is idle.
+            with m.If((self.new_mode | pending) & ack):
+                m.d.sync += [sent.eq(self.gait), self.aer.req_n.eq(0), pending.eq(0)]
+        with m.Elif(~self.aer.req_n):
+            with m.If(~ack):                       # acknowledged: withdraw the request
+                m.d.sync += [self.aer.req_n.eq(1), release.eq(1)]
+        with m.Else():
+            with m.If(ack):                        # far end released: bus free
+                m.d.sync += release.eq(0)
+        return m
+
+
+class Receiver(wiring.Component):
+    """AER in: receives events over the 4-phase handshake and streams them out.
+
+    ``req_n`` passes a 2-flop synchroniser. The data wires are not synchronised: by the
+    protocol they are stable from REQ asserted until ACK asserted, and they are read
+    only in that window, two cycles after REQ was seen. The event is offered on
+    ``events`` (``valid`` for one cycle when the consumer is ready, as the decoder always
+    is); ``ack_n`` is asserted in the cycle after the transfer, and released once the
+    sender withdraws REQ. A consumer that is not ready holds the sender off.
+
+    Members
+    -------
+    aer : In(Bus)
+        The AER bus (the receiving end).
+    events : Out(stream.Signature(16))
+        One transfer per received event (``payload`` = AER address).
+    """
+
+    aer: In(Bus)
+    events: Out(stream.Signature(16))
+
+    def elaborate(self, platform):
+        m = Module()
+        req = Signal(init=1)                       # synchronised, active low
+        m.submodules.req_sync = cdc.FFSynchronizer(self.aer.req_n, req, init=1)
+        m.d.comb += [
+            self.events.payload.eq(self.aer.data),
+            self.events.valid.eq(~req & self.aer.ack_n),
+        ]
+        with m.If(self.events.valid & self.events.ready):
+            m.d.sync += self.aer.ack_n.eq(0)
+        with m.Elif(req):
+            m.d.sync += self.aer.ack_n.eq(1)
+        return m
