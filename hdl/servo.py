@@ -53,7 +53,7 @@ class PWMBlock(wiring.Component):
     -------
     enables : In(24)
         Bit i < 12: forward for servo i; bit 12 + i: backward for servo i.
-    pwm : Out(12)
+    pwm : Out(1).array(12)
         The servo pins; the pulse of each frame starts one cycle after ``frame``.
     command : Out(ArrayLayout(Action, 12))
         Each channel's latest command (what its next frame will output).
@@ -78,7 +78,7 @@ class PWMBlock(wiring.Component):
                                  f"fit in a frame of {self.frame_cycles} cycles")
         super().__init__({
             "enables": In(2 * N_SERVOS),
-            "pwm": Out(N_SERVOS),
+            "pwm": Out(1).array(N_SERVOS),
             "command": Out(data.ArrayLayout(Action, N_SERVOS)),
             "frame": Out(1),
         })
