@@ -52,8 +52,10 @@ class PatternDecoder(wiring.Component):
         fire = self.events.valid & self.events.ready
         known = addr < N_ACTIONS
         m.d.comb += self.events.ready.eq(1)
-        with m.If(fire & known):
-            m.d.comb += self.enables.eq(1 << addr[:5])
+        # One comparison per enable maps to one LUT6 each (addr[4:0] and `hit`), where
+        # a shifter would cost half as much again.
+        hit = fire & known
+        m.d.comb += self.enables.eq(Cat(hit & (addr[:5] == a) for a in range(N_ACTIONS)))
         with m.If(fire & ~known & (self.errors != (1 << len(self.errors)) - 1)):
             m.d.sync += self.errors.eq(self.errors + 1)
         return m

@@ -26,6 +26,7 @@ def block():
 
 
 MODEL = block()                     # the same widths, computed in Python for the checks
+MODEL._MustUse__silence = True      # never elaborated: only its width table is used
 F = MODEL.frame_cycles
 
 
