@@ -1,0 +1,1 @@
+"""The spiking CPG of NeuroPod (placeholder; filled in below)."""
