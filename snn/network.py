@@ -389,8 +389,18 @@ class Simulator:
         self._nref = nref
         self._max_nref = int(nref.max())
         self._nref_same = bool(np.all(nref == nref[0]))
-        self._u = u
-        self._J = np.zeros((C, n))
+        # State: row 0 is u, rows 1.. the scaled currents (one row per channel), so
+        # that one multiply decays all of them and leaks u.
+        self._z = np.zeros((1 + C, n))
+        self._z[0] = u
+        self._coef = np.vstack([em[None, :], self._dec])
+        self._u = self._z[0]
+        self._J = self._z[1:]
+        # A spike's reset can wait for the hold of the next tick (which overwrites u
+        # anyway) when every neuron is held at least one tick; the last tick's resets
+        # are applied when a run returns.
+        self._lazy_reset = bool(nref.min() >= 1) and not record_v
+        self._pending = None
 
         # All synapses as global arrays: presynaptic row (neurons, then sources),
         # delay in ticks, channel, post neuron, scaled signed weight.
@@ -432,8 +442,7 @@ class Simulator:
         self.tick = 0
         self._holds = [[] for _ in range(self._max_nref + 1)]
         self._spk = np.zeros(n, dtype=bool)
-        self._tmp = np.empty(n)
-        self._rec_t, self._rec_i = [], []
+        self._rec = []          # (tick, indices of the neurons that fired)
         self.record_v = bool(record_v)
         self._v_rows = []
 
@@ -479,9 +488,9 @@ class Simulator:
             rows = self._source_rows(sources)
             if rows is not None:
                 inject[self.tick] = rows
-        n0 = len(self._rec_t)
+        n0 = len(self._rec)
         self._advance(1, inject)
-        return self._rec_i[-1] if len(self._rec_t) > n0 else np.zeros(0, np.int64)
+        return self._rec[-1][1] if len(self._rec) > n0 else np.zeros(0, np.int64)
 
     def run(self, ticks, inputs=()):
         """Run ``ticks`` ticks; ``inputs`` is an iterable of ``(tick, source, index)``
@@ -496,7 +505,7 @@ class Simulator:
                                  f"{self.tick}..{self.tick + ticks - 1}")
             per_tick.setdefault(int(t), {}).setdefault(name, []).append(idx)
         inject = {t: self._source_rows(d) for t, d in per_tick.items()}
-        n0, t0 = len(self._rec_t), self.tick
+        n0, t0 = len(self._rec), self.tick
         self._advance(int(ticks), inject)
         return self._record(n0, t0)
 
@@ -505,7 +514,8 @@ class Simulator:
         return self._record(0, 0)
 
     def _record(self, n0, t0):
-        ts, ids = self._rec_t[n0:], self._rec_i[n0:]
+        ts = [t for t, _ in self._rec[n0:]]
+        ids = [i for _, i in self._rec[n0:]]
         if ts:
             lens = [len(i) for i in ids]
             ticks = np.repeat(np.asarray(ts, dtype=np.int64), lens)
@@ -517,15 +527,17 @@ class Simulator:
     # -- the tick loop ---------------------------------------------------------------
 
     def _advance(self, n_ticks, inject):
-        u, J, spk, tmp = self._u, self._J, self._spk, self._tmp
-        em, dec, uthr, coff = self._em, self._dec, self._uthr, self._coff
+        z, coef, spk = self._z, self._coef, self._spk
+        u, J = self._u, self._J
+        J0 = J[0]
+        J1 = J[1] if self._C == 2 else None
+        uthr, coff = self._uthr, self._coff
         ureset, ureset_s = self._ureset, self._ureset_scalar
         nref, max_nref, nref_same = self._nref, self._max_nref, self._nref_same
         holds, M = self._holds, self._max_nref + 1
-        C, D, n = self._C, self._D, self._n
-        J0 = J[0]
-        J1 = J[1] if C == 2 else None
-        rec_t, rec_i = self._rec_t.append, self._rec_i.append
+        D, n = self._D, self._n
+        lazy = self._lazy_reset
+        rec = self._rec.append
         v_rows = self._v_rows.append if self.record_v else None
         v_rest = self._v_rest
         mul, add, ge, cnz = np.multiply, np.add, np.greater_equal, np.count_nonzero
@@ -534,10 +546,11 @@ class Simulator:
             blk, cache, cache_max = self._blk, self._cache, self.CACHE
         else:
             indptr, rel, wsyn = self._indptr, self._rel, self._w
-            stride = C * n
+            stride = self._C * n
             flat = self._tape.reshape(-1)
         chunk = self.CHUNK
         tape, base = self._tape, self._base
+        idx = None
         t = self.tick
         for _ in range(n_ticks):
             k = t - base
@@ -548,18 +561,15 @@ class Simulator:
                 k = 0
             if v_rows is not None:
                 v_rows(u + v_rest)
-            # 1. synaptic currents (pre-scaled to mV per tick)
-            mul(J, dec, out=J)
+            # 1. currents decay and take the spikes due now; 2. u leaks and integrates
+            mul(z, coef, out=z)
             add(J, tape[k], out=J)
-            # 2. membrane
-            mul(u, em, out=u)
-            if J1 is None:
-                add(u, J0, out=u)
-            else:
-                add(J0, J1, out=tmp)
-                add(u, tmp, out=u)
+            add(u, J0, out=u)
+            if J1 is not None:
+                add(u, J1, out=u)
             if coff is not None:
                 add(u, coff, out=u)
+            # refractory neurons are held at the reset value
             hold = holds[t % M]
             if hold:
                 for sel, val in hold:
@@ -569,58 +579,73 @@ class Simulator:
             ge(u, uthr, out=spk)
             src = inject.get(t) if inject else None
             if cnz(spk):
-                idx = spk.nonzero()[0]
-                if ureset_s is not None:
-                    u[idx] = ureset_s
-                    val = ureset_s
+                if dense and src is None:
+                    key = spk.tobytes()
+                    entry = cache.get(key)
+                    if entry is None:
+                        entry = self._dense_entry(spk.nonzero()[0])
+                        if len(cache) >= cache_max:
+                            cache.clear()
+                        cache[key] = entry
+                    idx, rows, b, val = entry
                 else:
-                    val = ureset[idx]
+                    idx = spk.nonzero()[0]
+                    val = ureset_s if ureset_s is not None else ureset[idx]
+                    rows = -1
+                if not lazy:
                     u[idx] = val
-                rec_t(t)
-                rec_i(idx)
+                rec((t, idx))
                 if max_nref:
                     if nref_same:
-                        for a in range(1, max_nref + 1):
+                        for a in range(1, M):
                             holds[(t + a) % M].append((idx, val))
                     else:
-                        for a in range(1, max_nref + 1):
+                        for a in range(1, M):
                             sel = idx[nref[idx] >= a]
                             if sel.size:
                                 holds[(t + a) % M].append(
                                     (sel, ureset_s if ureset_s is not None
                                      else ureset[sel]))
-                if src is not None:
-                    idx = np.concatenate((idx, src))
-                    src = None
-                    cached = False
-                else:
-                    cached = dense
+                if rows > 0:
+                    tape[k + 1:k + 1 + rows] += b
+                    t += 1
+                    continue
+                if rows == 0:
+                    t += 1
+                    continue
+                pre = idx if src is None else np.concatenate((idx, src))
             elif src is not None:
-                idx, cached = src, False
+                idx = None
+                pre = src
             else:
+                idx = None
                 t += 1
                 continue
             # Delivery: the spikes of tick t land on rows t+1 .. t+D.
             if dense:
-                if cached:
-                    key = spk.tobytes()
-                    b = cache.get(key)
-                    if b is None:
-                        b = blk[idx[0]] if len(idx) == 1 else blk[idx].sum(axis=0)
-                        if len(cache) >= cache_max:
-                            cache.clear()
-                        cache[key] = b
-                else:
-                    b = blk[idx].sum(axis=0)
-                tape[k + 1:k + 1 + D] += b
+                tape[k + 1:k + 1 + D] += blk[pre].sum(axis=0)
             else:
-                starts = indptr[idx]
-                counts = indptr[idx + 1] - starts
+                starts = indptr[pre]
+                counts = indptr[pre + 1] - starts
                 total = int(counts.sum())
                 if total:
                     ends = np.cumsum(counts)
                     syn = np.repeat(starts - (ends - counts), counts) + np.arange(total)
                     np.add.at(flat, rel[syn] + k * stride, wsyn[syn])
             t += 1
+        if lazy and idx is not None and self._rec and self._rec[-1][0] == t - 1:
+            # the resets of the last tick, which the next tick's hold would have done
+            last = self._rec[-1][1]
+            u[last] = ureset_s if ureset_s is not None else ureset[last]
         self.tick = t
         self._base = base
+
+    def _dense_entry(self, idx):
+        """What a set of co-firing neurons needs, remembered by the dense path: their
+        indices, how many future rows their spikes touch, the summed block, the reset
+        value(s)."""
+        b = self._blk[idx[0]] if len(idx) == 1 else self._blk[idx].sum(axis=0)
+        used = np.flatnonzero(np.any(b.reshape(b.shape[0], -1) != 0, axis=1))
+        rows = int(used[-1]) + 1 if used.size else 0
+        val = self._ureset_scalar if self._ureset_scalar is not None else self._ureset[idx]
+        return idx, rows, np.ascontiguousarray(b[:rows]), val

@@ -142,3 +142,21 @@ def test_bad_arguments(call, match):
     net.source("in", 2)
     with pytest.raises(ValueError, match=match):
         call(net)
+
+
+def test_lazy_reset_changes_nothing():
+    # Without V recording the engine lets the next tick's hold do a spike's reset; the
+    # spikes and the potentials between steps must be the same as with it.
+    net, inputs = random_network(5)
+    per_tick = {}
+    for t, name, k in inputs:
+        per_tick.setdefault(t, []).append(k)
+    eager, lazy = net.build(record_v=True), net.build()
+    assert lazy._lazy_reset and not eager._lazy_reset
+    for t in range(90):
+        a = eager.step({"in": per_tick.get(t, [])})
+        b = lazy.step({"in": per_tick.get(t, [])})
+        assert a.tolist() == b.tolist()
+        assert np.abs(eager.v - lazy.v).max() < 1e-12
+    ra, rb = net.build().run(90, inputs), net.build(record_v=True).run(90, inputs)
+    assert ra.neurons.tolist() == rb.neurons.tolist()
