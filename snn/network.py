@@ -29,6 +29,8 @@ set of neurons that fired together, since a CPG fires the same sets again and ag
 large networks keep a compressed sparse row table and scatter-add the events.
 """
 
+import time
+
 import numpy as np
 
 from .neuron import IWANN2017, IFCurrExp, Coefficients, _check_dt
@@ -340,6 +342,8 @@ class Simulator:
         With ``record_v``: shape (ticks, neurons), the potential before each tick.
     delivery : str
         ``"dense"`` or ``"sparse"``, as chosen.
+    last_run_s : float
+        Wall time of the last :meth:`run`, seconds (the tick loop only).
     """
 
     #: Delay-buffer rows between two rebases (the buffer is a line, not a ring, so that
@@ -421,20 +425,30 @@ class Simulator:
         delay, chan, w = cat(delays, np.int64), cat(chans, np.int64), cat(ws, float)
         self._D = D = int(delay.max()) if len(delay) else 1
         rows = n + s
+        # The sparse table is always built (it is cheap); the dense blocks only for
+        # small networks. "auto" starts dense and falls back to sparse if the sets of
+        # neurons that fire together do not repeat (then remembering them is no help).
+        small = n <= 512 and rows * D * C * n <= 4_000_000
+        if delivery == "dense" and not small:
+            raise ValueError(f"dense delivery needs a small network, not {n} neurons "
+                             f"with delays up to {D} ticks")
+        self._adaptive = delivery == "auto" and small
         if delivery == "auto":
-            delivery = "dense" if (n <= 512 and rows * D * C * n <= 4_000_000) else "sparse"
+            delivery = "dense" if small else "sparse"
         self.delivery = delivery
-        if delivery == "dense":
+        if small:
             blk = np.zeros((rows, D, C, n))
             np.add.at(blk, (pre, delay - 1, chan, post), w)
             self._blk = blk
-        else:
-            order = np.argsort(pre, kind="stable")
-            self._indptr = np.searchsorted(pre[order], np.arange(rows + 1))
-            # Offset of each synapse's target from the row of the firing tick, in the
-            # flattened delay buffer.
-            self._rel = (delay * (C * n) + chan * n + post)[order]
-            self._w = w[order]
+            # Remember at most ~32 MB of summed blocks.
+            self._cache_max = max(16, min(self.CACHE, (32 << 20) // (D * C * n * 8)))
+        order = np.argsort(pre, kind="stable")
+        self._indptr = np.searchsorted(pre[order], np.arange(rows + 1))
+        # Offset of each synapse's target from the row of the firing tick, in the
+        # flattened delay buffer.
+        self._rel = (delay * (C * n) + chan * n + post)[order]
+        self._w = w[order]
+        self._misses = 0
         self._cache = {}
 
         self._tape = np.zeros((self.CHUNK + D + 1, C, n))
@@ -443,6 +457,7 @@ class Simulator:
         self._holds = [[] for _ in range(self._max_nref + 1)]
         self._spk = np.zeros(n, dtype=bool)
         self._rec = []          # (tick, indices of the neurons that fired)
+        self.last_run_s = 0.0
         self.record_v = bool(record_v)
         self._v_rows = []
 
@@ -506,7 +521,9 @@ class Simulator:
             per_tick.setdefault(int(t), {}).setdefault(name, []).append(idx)
         inject = {t: self._source_rows(d) for t, d in per_tick.items()}
         n0, t0 = len(self._rec), self.tick
+        start = time.perf_counter()
         self._advance(int(ticks), inject)
+        self.last_run_s = time.perf_counter() - start
         return self._record(n0, t0)
 
     def record(self):
@@ -543,11 +560,11 @@ class Simulator:
         mul, add, ge, cnz = np.multiply, np.add, np.greater_equal, np.count_nonzero
         dense = self.delivery == "dense"
         if dense:
-            blk, cache, cache_max = self._blk, self._cache, self.CACHE
-        else:
-            indptr, rel, wsyn = self._indptr, self._rel, self._w
-            stride = self._C * n
-            flat = self._tape.reshape(-1)
+            blk, cache, cache_max = self._blk, self._cache, self._cache_max
+        adaptive = self._adaptive
+        indptr, rel, wsyn = self._indptr, self._rel, self._w
+        stride = self._C * n
+        flat = self._tape.reshape(-1)
         chunk = self.CHUNK
         tape, base = self._tape, self._base
         idx = None
@@ -587,6 +604,12 @@ class Simulator:
                         if len(cache) >= cache_max:
                             cache.clear()
                         cache[key] = entry
+                        self._misses += 1
+                        if adaptive and self._misses > 500 and \
+                                self._misses > 0.2 * len(self._rec):
+                            dense = False
+                            self.delivery = "sparse"
+                            cache.clear()
                     idx, rows, b, val = entry
                 else:
                     idx = spk.nonzero()[0]
