@@ -22,7 +22,8 @@ from .cpg import Design, run
 from .gaits import GAITS, fw_events, settle_ticks
 from .pynn_export import write_script
 from .raster import raster
-from .transitions import gait_table, transition_table
+from .cpg import SAFE_SPACING
+from .transitions import gait_table, spacing_table, transition_table
 
 __all__ = ["main", "SWITCH_SCHEDULE", "GAIT_TICKS", "SWITCH_TICKS"]
 
@@ -73,6 +74,17 @@ def collect(design=Design()):
         switch_settle.append({"tick": t, "gait": g, "settle_ms": None if s is None else s * dt})
     sw_track = track(sw, SWITCH_TICKS, Geometry())
 
+    raw = spacing_table(12, 0, design)
+    held = spacing_table(12, SAFE_SPACING, design)
+    rapid = {
+        "what": "two gait spikes D ticks apart, 24 cases each (idle or a gait running, "
+                "then every ordered pair of different gaits); a case fails if the output "
+                "is not the second gait's pattern within 12 ms of its spike, or balance "
+                "is lost",
+        "raw_network_failures": {str(d): len(v) for d, v in raw.items()},
+        "interface_min_spacing_ticks": SAFE_SPACING,
+        "with_interface_failures": {str(d): len(v) for d, v in held.items()},
+    }
     margins = [v["margin_mm"] for v in transitions.values()] + \
         [gaits[g]["margin_mm"] for g in GAITS] + [sw_track.min_margin]
     geo = Geometry()
@@ -91,6 +103,7 @@ def collect(design=Design()):
         "paper_settle_ms": PAPER_SETTLE_MS,
         "goal_settle_ms": GOAL_SETTLE_MS,
         "switch_run": switch_settle,
+        "rapid_gait_changes": rapid,
         "stability_margin_mm": round(min(margins), 3),
         "stable_everywhere": min(margins) > 0,
         "settle_definition": "ticks from the gait spike to the tick after the last one at "

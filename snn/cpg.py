@@ -54,7 +54,14 @@ from .network import Network
 from .neuron import IWANN2017, IFCurrExp
 
 __all__ = ["Design", "build_network", "NeuroPodSNN", "run", "run_batch", "first_cycle",
-           "GREEN", "RED", "TIMING0"]
+           "GREEN", "RED", "TIMING0", "SAFE_SPACING"]
+
+#: Fewest ticks between two gait spikes that the network itself always handles: a
+#: spike less than this after the previous one can meet the first cycle of the previous
+#: gait while it is still being written (the boosts cannot be stopped), and leave two
+#: sCPGs running. Measured by ``transitions.spacing_table`` (README); the interface
+#: holds such a spike back until the spacing is reached.
+SAFE_SPACING = 7
 
 #: Indices inside an sCPG population.
 GREEN, RED, TIMING0 = 0, 1, 2
@@ -203,6 +210,12 @@ class NeuroPodSNN:
         How many times slower than real time the network runs (SPEC.md §4: 100 on the
         robot, 1 ms of network time = 100 ms of wall time). It changes only
         :meth:`wall_seconds`, never the spikes.
+    min_spacing : int
+        The interface passes gait spikes to the network at least this many ticks apart
+        (default :data:`SAFE_SPACING`): one that comes sooner after the previous waits,
+        and if several wait, the newest is sent (as the FPGA's AER out does with a busy
+        bus). 0 or 1 passes every spike on at once -- the raw network, which can then be
+        left with two gaits running (README, "Rapid gait changes").
 
     Members
     -------
@@ -210,12 +223,21 @@ class NeuroPodSNN:
         The next tick :meth:`step` will run (ticks run so far).
     gait : str or None
         The gait last selected (None until the first gait spike).
+    sent : list of (int, str)
+        The gait spikes passed to the network, as ``(tick, gait)``.
     """
 
-    def __init__(self, design=Design(), time_scale_factor=100):
+    def __init__(self, design=Design(), time_scale_factor=100, min_spacing=SAFE_SPACING):
         if not isinstance(design, Design):
             raise ValueError(f"design must be a Design, got {design!r}")
+        if isinstance(min_spacing, bool) or not isinstance(min_spacing, (int, np.integer)) \
+                or min_spacing < 0:
+            raise ValueError(f"min_spacing must be a whole number of ticks >= 0, "
+                             f"got {min_spacing!r}")
         self.design = design
+        self.min_spacing = int(min_spacing)
+        self.sent = []
+        self._pending = None
         self.time_scale_factor = time_scale_factor
         self.network = build_network(design)
         self._sim = self.network.build()
@@ -273,14 +295,28 @@ class NeuroPodSNN:
             raise ValueError(f"input_addresses must be a list of gait addresses, "
                              f"got {input_addresses!r}")
         codes = [self._gait(a) for a in input_addresses]
-        sources = {"input": [codes[-1]]} if codes else None
         if codes:
             self.gait = GAITS[codes[-1]]
+            self._pending = codes[-1]
+        sources = None
+        g = self._release(self.tick)
+        if g is not None:
+            sources = {"input": [g]}
         fired = self._sim.step(sources)
         fw = fired[(fired >= self._out) & (fired < self._out + N_SERVOS)] - self._out
         out = sorted(fw.tolist() + (self._prev + N_SERVOS).tolist())
         self._prev = fw
         return out
+
+    def _release(self, tick):
+        """The gait spike to send to the network at ``tick``, if one is due."""
+        if self._pending is None:
+            return None
+        if self.sent and tick - self.sent[-1][0] < self.min_spacing:
+            return None
+        g, self._pending = self._pending, None
+        self.sent.append((tick, GAITS[g]))
+        return g
 
     def run(self, schedule=(), ticks=0):
         """Run ``ticks`` ticks from the current one, with gait spikes ``schedule`` =
@@ -302,7 +338,18 @@ class NeuroPodSNN:
             per_tick[int(t)] = self._gait(g)          # the last one in a tick counts
         if per_tick:
             self.gait = GAITS[per_tick[max(per_tick)]]
-        rec = self._sim.run(ticks, [(t, "input", g) for t, g in sorted(per_tick.items())])
+        # What the interface passes on (held-back spikes go out when they may).
+        inputs = []
+        for t in range(start, start + ticks):
+            if t in per_tick:
+                self._pending = per_tick[t]
+            if self._pending is not None:
+                g = self._release(t)
+                if g is not None:
+                    inputs.append((t, "input", g))
+            elif not per_tick or t > max(per_tick):
+                break
+        rec = self._sim.run(ticks, inputs)
         trains = rec.trains("output")
         out = {}
         for s, tr in enumerate(trains):
@@ -320,9 +367,9 @@ class NeuroPodSNN:
         return out
 
 
-def run(schedule=(), ticks=0, design=Design()):
+def run(schedule=(), ticks=0, design=Design(), min_spacing=SAFE_SPACING):
     """Offline run from power-up: ``{address: ticks}`` (see :meth:`NeuroPodSNN.run`)."""
-    return NeuroPodSNN(design).run(schedule, ticks)
+    return NeuroPodSNN(design, min_spacing=min_spacing).run(schedule, ticks)
 
 
 def run_batch(designs, schedule=(), ticks=0):

@@ -72,3 +72,31 @@ def gait_table(design=Design(), ticks=120):
             "margin_mm": track(out, ticks).min_margin,
         }
     return table
+
+
+def spacing_table(max_spacing=12, min_spacing=0, design=Design()):
+    """Two gait spikes ``D`` ticks apart, for D = 1..``max_spacing``: how many of the
+    24 cases (idle or a running gait before, then every ordered pair of different
+    gaits) fail to end in the second gait's pattern within 12 ms of it, or lose
+    balance. ``min_spacing`` is the interface's hold-off (0: the raw network).
+
+    Returns ``{D: [failing cases as (before, first, second, settle, margin)]}``.
+    """
+    out = {}
+    for spacing in range(1, max_spacing + 1):
+        bad = []
+        for before in (None,) + GAITS:
+            for first in GAITS:
+                for second in GAITS:
+                    if first == second:
+                        continue
+                    sched = ([(0, before)] if before else []) + \
+                        [(LEAD, first), (LEAD + spacing, second)]
+                    stop = LEAD + spacing + TAIL
+                    out_ = run(sched, stop, design, min_spacing=min_spacing)
+                    s = settle_ticks(fw_events(out_), second, LEAD + spacing, stop)
+                    m = track(out_, stop).min_margin
+                    if s is None or s > 12 or m <= 0:
+                        bad.append((before, first, second, s, round(m, 1)))
+        out[spacing] = bad
+    return out

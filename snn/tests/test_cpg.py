@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from npod.snn.cpg import Design, NeuroPodSNN, build_network, run
+from npod.snn.cpg import SAFE_SPACING, Design, NeuroPodSNN, build_network, run
 from npod.snn.gaits import GAITS, TARGET, analyse, fw_events, settle_ticks
 from npod.snn.balance import track
 from npod.snn.transitions import gait_table, transition_table, switch_run
@@ -69,17 +69,43 @@ def test_reselecting_the_running_gait_is_harmless(gait):
 
 
 @pytest.mark.parametrize("spacing", [7, 8, 11])
-def test_spikes_seven_ticks_apart_always_end_in_the_last_gait(spacing):
+def test_raw_network_handles_spikes_seven_ticks_apart(spacing):
     for first in GAITS:
         for second in GAITS:
             if first == second:
                 continue
             sched = [(0, "run"), (30, first), (30 + spacing, second)]
             stop = 30 + spacing + 48
-            out = run(sched, stop)
+            out = run(sched, stop, min_spacing=0)
             s = settle_ticks(fw_events(out), second, 30 + spacing, stop)
-            assert s is not None and s <= GOAL, (first, second, spacing, s)
+            assert s is not None and s <= 6, (first, second, spacing, s)
             assert track(out, stop).stable
+
+
+def test_raw_network_fails_on_spikes_one_tick_apart():
+    # Why the interface holds spikes back: the first gait's first cycle is already
+    # being written when the second spike arrives, and both gaits run on.
+    out = run([(30, "walk"), (31, "trot")], 90, min_spacing=0)
+    assert settle_ticks(fw_events(out), "trot", 31, 90) is None
+    held = run([(30, "walk"), (31, "trot")], 90)
+    assert settle_ticks(fw_events(held), "trot", 31, 90) == SAFE_SPACING - 1 + 6
+
+
+def test_any_sequence_of_gait_spikes_through_the_interface():
+    rng = np.random.default_rng(1)
+    for trial in range(6):
+        t, sched = 3, []
+        for _ in range(12):
+            sched.append((t, GAITS[rng.integers(0, 3)]))
+            t += int(rng.integers(1, 16))
+        stop = t + 40
+        snn = NeuroPodSNN()
+        out = snn.run(sched, stop)
+        assert all(b - a >= SAFE_SPACING for (a, _), (b, _) in zip(snn.sent, snn.sent[1:]))
+        assert snn.sent[-1][1] == sched[-1][1] == snn.gait
+        assert track(out, stop).stable, (trial, sched)
+        s = settle_ticks(fw_events(out), sched[-1][1], sched[-1][0], stop)
+        assert s is not None and s <= GOAL, (trial, sched, s)
 
 
 def test_step_and_run_agree():
@@ -136,6 +162,8 @@ def test_bad_calls():
         Design(window=2)
     with pytest.raises(ValueError, match="d_input"):
         Design(d_input=0)
+    with pytest.raises(ValueError, match="min_spacing"):
+        NeuroPodSNN(min_spacing=-1)
 
 
 def test_time_scale_factor():

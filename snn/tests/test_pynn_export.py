@@ -10,6 +10,7 @@ import types
 
 import pytest
 
+from npod.snn import sweep
 from npod.snn.cpg import run
 from npod.snn.gaits import analyse, fw_events
 from npod.snn.pynn_export import build_pynn, hop_offset, run_pynn, spec, write_script
@@ -42,14 +43,18 @@ def brian2_sim():
 
 
 def test_brian2_gives_the_same_gaits(brian2_sim):
-    ours = run(SCHEDULE, TICKS)
-    theirs = run_pynn(brian2_sim, SCHEDULE, TICKS)
-    assert sum(len(v) for v in theirs.values()) > 300
+    # every ordered transition and a re-selection (the sweep's schedule)
+    ours = run(sweep.SCHEDULE, sweep.TICKS)
+    theirs = run_pynn(brian2_sim, sweep.SCHEDULE, sweep.TICKS)
+    assert sum(len(v) for v in theirs.values()) > 600
     assert within_one_tick(ours, theirs)
-    for lo, hi, gait in SEGMENTS:
-        assert analyse(theirs, lo, hi).gait == gait
-        assert analyse(ours, lo, hi).gait == gait
-    exact = sum(list(ours[a]) == list(theirs[a]) for a in range(24))
+    a = sweep.evaluate({s: theirs[s] for s in range(12)})
+    b = sweep.evaluate({s: ours[s] for s in range(12)})
+    assert a["ok"] and b["ok"], (a, b)
+    assert a["settle_ms"] == b["settle_ms"]
+    for (t, gait), stop in zip(sweep.SCHEDULE, [t for t, _ in sweep.SCHEDULE[1:]] + [sweep.TICKS]):
+        assert analyse(theirs, stop - 12, stop).gait == gait
+    exact = sum(list(ours[k]) == list(theirs[k]) for k in range(24))
     print(f"addresses with identical spike ticks: {exact}/24")
 
 
