@@ -12,7 +12,7 @@ from amaranth import *
 from amaranth.lib import cdc, stream, wiring
 from amaranth.lib.wiring import In, Out
 
-__all__ = ["Bus", "Sender", "Receiver"]
+__all__ = ["Bus", "Sender", "Receiver", "EventSender"]
 
 #: An AER bus seen from the sender: ``req_n`` and ``data`` out, ``ack_n`` in.
 Bus = wiring.Signature({
@@ -20,6 +20,15 @@ Bus = wiring.Signature({
     "ack_n": In(1, init=1),
     "data": Out(16),
 })
+
+
+def _synchronised(m, name, i, synchronise):
+    """``i`` through a 2-flop synchroniser (or as is, for a same-clock on-chip hop)."""
+    if not synchronise:
+        return i
+    o = Signal(init=1, name=f"{name}_s")
+    m.submodules[f"{name}_sync"] = cdc.FFSynchronizer(i, o, init=1)
+    return o
 
 
 class Sender(wiring.Component):
@@ -38,6 +47,9 @@ class Sender(wiring.Component):
     ----------
     base : int
         AER address of gait 0 (walk); gait g is sent as ``base + g``.
+    synchronise : bool
+        Pass ``ack_n`` through a 2-flop synchroniser (default). Only a hop between two
+        blocks on the same clock, as inside the top module, may turn it off.
 
     Members
     -------
@@ -56,16 +68,16 @@ class Sender(wiring.Component):
     aer: Out(Bus)
     busy: Out(1)
 
-    def __init__(self, base=0):
+    def __init__(self, base=0, synchronise=True):
         if not isinstance(base, int) or not 0 <= base <= 0xffff - 3:
             raise ValueError(f"AER base address must be an integer in 0..0xfffc, not {base!r}")
         self.base = base
+        self.synchronise = synchronise
         super().__init__()
 
     def elaborate(self, platform):
         m = Module()
-        ack = Signal(init=1)                       # synchronised, active low
-        m.submodules.ack_sync = cdc.FFSynchronizer(self.aer.ack_n, ack, init=1)
+        ack = _synchronised(m, "ack", self.aer.ack_n, self.synchronise)   # active low
 
         pending = Signal()                         # a gait change not yet sent
         sent = Signal(2)                           # the gait on the bus
@@ -100,6 +112,11 @@ class Receiver(wiring.Component):
     is); ``ack_n`` is asserted in the cycle after the transfer, and released once the
     sender withdraws REQ. A consumer that is not ready holds the sender off.
 
+    Parameters
+    ----------
+    synchronise : bool
+        Pass ``req_n`` through a 2-flop synchroniser (default); see :class:`Sender`.
+
     Members
     -------
     aer : In(Bus)
@@ -111,10 +128,13 @@ class Receiver(wiring.Component):
     aer: In(Bus)
     events: Out(stream.Signature(16))
 
+    def __init__(self, synchronise=True):
+        self.synchronise = synchronise
+        super().__init__()
+
     def elaborate(self, platform):
         m = Module()
-        req = Signal(init=1)                       # synchronised, active low
-        m.submodules.req_sync = cdc.FFSynchronizer(self.aer.req_n, req, init=1)
+        req = _synchronised(m, "req", self.aer.req_n, self.synchronise)   # active low
         m.d.comb += [
             self.events.payload.eq(self.aer.data),
             self.events.valid.eq(~req & self.aer.ack_n),
@@ -123,4 +143,42 @@ class Receiver(wiring.Component):
             m.d.sync += self.aer.ack_n.eq(0)
         with m.Elif(req):
             m.d.sync += self.aer.ack_n.eq(1)
+        return m
+
+
+class EventSender(wiring.Component):
+    """Sends a stream of 16-bit events over the 4-phase AER handshake.
+
+    ``ready`` is high while the bus is idle and the far end has released ACK; the event
+    is held on ``data`` from REQ asserted until ACK is seen, then REQ is withdrawn.
+
+    Parameters
+    ----------
+    synchronise : bool
+        Pass ``ack_n`` through a 2-flop synchroniser (default); see :class:`Sender`.
+
+    Members
+    -------
+    events : In(stream.Signature(16))
+    aer : Out(Bus)
+    """
+
+    events: In(stream.Signature(16))
+    aer: Out(Bus)
+
+    def __init__(self, synchronise=True):
+        self.synchronise = synchronise
+        super().__init__()
+
+    def elaborate(self, platform):
+        m = Module()
+        ack = _synchronised(m, "ack", self.aer.ack_n, self.synchronise)   # active low
+        release = Signal()
+        m.d.comb += self.events.ready.eq(self.aer.req_n & ~release & ack)
+        with m.If(self.events.valid & self.events.ready):
+            m.d.sync += [self.aer.data.eq(self.events.payload), self.aer.req_n.eq(0)]
+        with m.If(~self.aer.req_n & ~ack):
+            m.d.sync += [self.aer.req_n.eq(1), release.eq(1)]
+        with m.If(release & ack):
+            m.d.sync += release.eq(0)
         return m

@@ -4,7 +4,7 @@ from cocotb.triggers import FallingEdge, ReadOnly, RisingEdge, Timer
 
 from .harness import config
 
-__all__ = ["now", "settle", "wait_cycles", "reset", "edge_cycle"]
+__all__ = ["now", "settle", "wait_cycles", "reset", "edge_cycle", "stream_send", "pack"]
 
 
 def now(dut):
@@ -46,3 +46,39 @@ async def edge_cycle(signal, dut, rising=True, bit=None):
         if level == want:
             return now(dut)
         await signal.value_change
+
+
+def pack(fields, layout):
+    """Flatten ``{name: value}`` into an int by a ``[(name, width), ...]`` layout."""
+    value, shift = 0, 0
+    for name, width in layout:
+        value |= (fields.get(name, 0) & ((1 << width) - 1)) << shift
+        shift += width
+    return value
+
+
+async def stream_send(dut, prefix, payload, timeout_cycles=2_000_000):
+    """Offer ``payload`` on stream ``prefix`` (``<prefix>__valid`` ...) until taken.
+
+    Returns the edge number of the transfer. Inputs change at falling edges, and
+    ``ready`` is read there: by the stream rules it does not depend on ``valid``.
+    """
+    valid = getattr(dut, f"{prefix}__valid")
+    ready = getattr(dut, f"{prefix}__ready")
+    await settle(dut)
+    getattr(dut, f"{prefix}__payload").value = payload
+    valid.value = 1
+    waited = 0
+    while True:
+        await ReadOnly()
+        if int(ready.value):
+            await RisingEdge(dut.clk)
+            await ReadOnly()
+            edge = now(dut)
+            await settle(dut)
+            valid.value = 0
+            return edge
+        await settle(dut)
+        waited += 1
+        if timeout_cycles is not None and waited > timeout_cycles:
+            raise TimeoutError(f"stream {prefix} not taken in {timeout_cycles} cycles")
