@@ -23,7 +23,7 @@ from .gaits import GAITS, fw_events, settle_ticks
 from .pynn_export import write_script
 from .raster import raster
 from .cpg import SAFE_SPACING
-from .transitions import gait_table, spacing_table, transition_table
+from .transitions import gait_table, handover, spacing_table, transition_table
 
 __all__ = ["main", "SWITCH_SCHEDULE", "GAIT_TICKS", "SWITCH_TICKS"]
 
@@ -103,6 +103,7 @@ def collect(design=Design()):
         "paper_settle_ms": PAPER_SETTLE_MS,
         "goal_settle_ms": GOAL_SETTLE_MS,
         "switch_run": switch_settle,
+        "handover_ticks_after_spike": handover(design),
         "rapid_gait_changes": rapid,
         "stability_margin_mm": round(min(margins), 3),
         "stable_everywhere": min(margins) > 0,

@@ -100,3 +100,87 @@ def spacing_table(max_spacing=12, min_spacing=0, design=Design()):
                         bad.append((before, first, second, s, round(m, 1)))
         out[spacing] = bad
     return out
+
+
+def threshold_margins(schedule=None, ticks=None, design=Design()):
+    """How close the network comes to a different decision: over every tick and
+    neuron not held refractory, the smallest amount (mV) by which the potential after
+    the update is above threshold when the neuron fires, and below it when it does not
+    (for neurons that received input in that tick, and for all); and how often an
+    excitatory spike was due at a neuron in the two ticks after it fired (where
+    sPyNNaker and Brian2 hold a neuron differently).
+
+    Computed by a plain re-implementation of SPEC.md §4 on the network's synapse list,
+    independent of the engine, with the same inputs as :func:`.cpg.run`.
+    """
+    import math
+
+    import numpy as np
+
+    from .cpg import build_network
+    from .gaits import gait_code
+    from .neuron import Coefficients
+    from .sweep import SCHEDULE, TICKS
+
+    schedule = SCHEDULE if schedule is None else schedule
+    ticks = TICKS if ticks is None else ticks
+    net = build_network(design)
+    n, p = net.n_neurons, design.params
+    c = Coefficients.of(p, net.dt)
+    D = max(int(pr.delay.max()) for pr in net.projections) + 1
+    due = np.zeros((ticks + D + 1, 2, n))
+    syn = {}
+    for pr in net.projections:
+        for i, j, w, d in zip(pr.i, pr.j, pr.weight, pr.delay):
+            syn.setdefault(net.pre_index(pr.pre) + int(i), []).append(
+                (pr.post.start + int(j), float(w), int(d), pr.receptor == "inhibitory"))
+    src = {int(t): net.n_neurons + net.sources["input"].start + gait_code(g)
+           for t, g in schedule}
+    v = np.concatenate([pop.v_init for pop in net.populations.values()])
+    ie, ii, ref = np.zeros(n), np.zeros(n), np.zeros(n, int)
+    fire_m, quiet_m, quiet_driven_m = math.inf, math.inf, math.inf
+    last = np.full(n, -10)
+    drive_after_spike = 0
+    for t in range(ticks):
+        driven = due[t, 0] > 0
+        drive_after_spike += int(np.count_nonzero(driven & (t - last <= 2)))
+        ie = ie * c.dec_E + due[t, 0] * c.init_E
+        ii = ii * c.dec_I + due[t, 1] * c.init_I
+        free = ref <= 0
+        alpha = (ie - ii + p.i_offset) * c.R + p.v_rest
+        v = np.where(free, alpha - c.em * (alpha - v), v)
+        ref = np.where(free, ref, ref - 1)
+        fired = free & (v >= p.v_thresh)
+        if fired.any():
+            fire_m = min(fire_m, float((v[fired] - p.v_thresh).min()))
+        q = free & ~fired
+        if q.any():
+            quiet_m = min(quiet_m, float((p.v_thresh - v[q]).min()))
+        qd = q & driven
+        if qd.any():
+            quiet_driven_m = min(quiet_driven_m, float((p.v_thresh - v[qd]).min()))
+        v = np.where(fired, p.v_reset, v)
+        ref = np.where(fired, c.n_refrac, ref)
+        last = np.where(fired, t, last)
+        rows = list(np.flatnonzero(fired)) + ([src[t]] if t in src else [])
+        for r in rows:
+            for post, w, d, inh in syn.get(int(r), ()):
+                due[t + d, 1 if inh else 0, post] += w
+    return {"fire_mV": fire_m, "quiet_mV": quiet_m, "quiet_driven_mV": quiet_driven_m,
+            "drive_within_2_ticks_of_a_spike": drive_after_spike}
+
+
+def handover(design=Design()):
+    """Over every switch from every phase (ticks after the gait spike): the latest FW
+    output before the output becomes the new gait's stable pattern (the old gait's
+    tail), and the earliest tick at which it does (the settle time)."""
+    last_old, first_new = 0, None
+    for old in (None,) + GAITS:
+        period = TIMING[old][0] if old else 1
+        for new in GAITS:
+            for phase in range(period):
+                out, sw, s, _ = switch_run(old, new, phase, design)
+                tail = [t - sw for t, _ in fw_events(out) if sw < t < sw + s]
+                last_old = max([last_old] + tail)
+                first_new = s if first_new is None else min(first_new, s)
+    return {"last_old_output": last_old, "first_new_output": first_new}

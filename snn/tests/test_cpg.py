@@ -175,3 +175,11 @@ def test_time_scale_factor():
     assert snn.wall_seconds() == pytest.approx(1.0)
     snn.time_scale_factor = 1
     assert snn.wall_seconds() == pytest.approx(0.01)
+
+
+def test_design_margins():
+    # The margins that make sPyNNaker's and Brian2's integration give the same spikes.
+    from npod.snn.transitions import threshold_margins
+    m = threshold_margins()
+    assert m["fire_mV"] > 5 and m["quiet_driven_mV"] > 5 and m["quiet_mV"] > 5
+    assert m["drive_within_2_ticks_of_a_spike"] == 0

@@ -115,3 +115,20 @@ def test_delay_rounds_to_ticks():
     assert delay_ticks(1.4) == 1 and delay_ticks(1.6) == 2 and delay_ticks(3.0) == 3
     with pytest.raises(ValueError, match="dt"):
         delay_ticks(1.0, dt=0.0)
+
+
+@pytest.mark.parametrize("w", [4.25, 5.0, 8.0])
+def test_plain_synapse_fires_twice_a_pulse_once(w):
+    # Why the network uses pulses: any exponential synapse strong enough to fire a
+    # resting neuron in one tick leaves enough current to fire it again.
+    _, spikes = engine(exc=[(0, w, 1.0)], ticks=30)
+    assert spikes[0] == 1 and len(spikes) >= 2
+    net = Network()
+    net.source("in", 1)
+    net.population("n", 1)
+    net.connect("in", "n", 0, 0, w, 1.0)
+    net.connect("in", "n", 0, 0, w * math.exp(-0.2), 2.0, receptor="inhibitory")
+    sim = net.build()
+    rec = sim.run(30, [(0, "in", 0)])
+    assert list(rec.trains("n")[0]) == [1]
+    assert abs(sim._J).max() < 1e-12          # no current left
