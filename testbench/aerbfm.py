@@ -30,7 +30,6 @@ class AerSink:
         self.events = []          # (address, REQ-asserted time in ps)
         self.unstable = 0         # events whose data changed between REQ and ACK
         self.arrived = Event()
-        self.ack_n.value = 1
         self._task = cocotb.start_soon(self._run())
 
     def _delay(self):
@@ -39,9 +38,12 @@ class AerSink:
 
     async def _run(self):
         from cocotb.utils import get_sim_time
-        await Timer(1, "ps")
-        if int(self.req_n.value) != 1:         # wait for the sender to come out of reset
+        await Timer(1, "ps")                   # past time 0, where outputs read 0
+        if int(self.req_n.value) == 0 and int(self.ack_n.value) == 0:
+            # A handshake an earlier model acknowledged: finish it, it is not new.
             await RisingEdge(self.req_n)
+            await Timer(max(self._delay(), 1), "ps")
+            self.ack_n.value = 1
         while True:
             if int(self.req_n.value) != 0:
                 await FallingEdge(self.req_n)
@@ -55,9 +57,10 @@ class AerSink:
                     self.unstable += 1
             else:
                 await Timer(1, "ps")
+            self.ack_n.value = 0
+            await Timer(1, "ps")               # the ack is on the wire before anyone hears
             self.events.append((addr, t))
             self.arrived.set()
-            self.ack_n.value = 0
             if int(self.req_n.value) == 0:
                 await RisingEdge(self.req_n)
             d = self._delay()

@@ -37,10 +37,9 @@ class PacketSink:
 
     async def _run(self):
         while True:
-            await ReadOnly()
             if not int(self.valid.value):
                 await RisingEdge(self.valid)
-                await ReadOnly()
+            await ReadOnly()
             value = int(self.payload.value)
             while not int(self.ready.value):
                 await self.ready.value_change
@@ -49,5 +48,4 @@ class PacketSink:
             self.got.append(from_stream(value))
             await ReadOnly()
             self.edges.append(now(self.dut))
-            if int(self.valid.value):
-                await FallingEdge(self.valid)
+            await FallingEdge(self.dut.clk)           # out of the read-only phase

@@ -116,8 +116,7 @@ class LinkDriver:
     def __init__(self, data, ack, *, skew_ps=0, gap_ps=0, ack_timeout_ps=200_000_000):
         self.data, self.ack = data, ack
         self.skew_ps, self.gap_ps, self.ack_timeout_ps = skew_ps, gap_ps, ack_timeout_ps
-        self.wires = 0
-        self.data.value = 0
+        self.wires = int(self.data.value)   # the wires' state outlives any model
         self.symbols_sent = 0
 
     async def _await_ack(self, before):

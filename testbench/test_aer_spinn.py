@@ -1,0 +1,127 @@
+"""AER-SpiNN interface (spinnlink.AerSpinn): AER events to packets and back, error
+counters, and its delay in each direction with a far end that acks at once.
+
+Configuration: 48 MHz clock, key base 0x12340000, AER handshakes synchronised (as for an
+interface board with AER devices on its pins).
+"""
+
+import json
+import random
+
+import cocotb
+from cocotb.triggers import ReadOnly, Timer
+
+from npod.hdl.spinnlink import AerSpinn
+from npod.testbench.aerbfm import AerSink, AerSource
+from npod.testbench.harness import BUILD, Bench, config, record_latency
+from npod.testbench.spinnbfm import EOP_WIRES, SYMBOL_WIRES, LinkDriver, LinkMonitor, Packet
+from npod.testbench.tbutil import edge_cycle, now, reset, settle
+
+KEY_BASE = 0x12340000
+PAPER_CYCLES = 66
+TX_DEF = ("AER request in (REQ asserted at the interface's AER input, between two edges) "
+          "to the end-of-packet transition on the outgoing 2-of-7 wires")
+RX_DEF = ("end-of-packet transition on the incoming 2-of-7 wires (between two edges) to "
+          "AER request out (REQ asserted at the interface's AER output)")
+
+
+def ends(dut, monitor_delay=0, on_packet=None):
+    src = AerSource(dut.aer_in__req_n, dut.aer_in__ack_n, dut.aer_in__data)
+    sink = AerSink(dut.aer_out__req_n, dut.aer_out__ack_n, dut.aer_out__data)
+    mon = LinkMonitor(dut.tx__data, dut.tx__ack, delay_ps=monitor_delay, on_packet=on_packet)
+    drv = LinkDriver(dut.rx__data, dut.rx__ack)
+    return src, sink, mon, drv
+
+
+def errors(dut):
+    v = int(dut.errors.value)
+    return {"timeout": v & 1, "timeouts": (v >> 1) & 0xff, "parity": (v >> 9) & 0xff,
+            "framing": (v >> 17) & 0xff, "symbol": (v >> 25) & 0xff}
+
+
+@cocotb.test()
+async def events_out_as_packets(dut):
+    rng = random.Random(config()["seed"])
+    src, sink, mon, drv = ends(dut, monitor_delay=200_000)
+    await reset(dut)
+    addrs = [rng.getrandbits(16) for _ in range(60)] + [0, 0xffff]
+    for a in addrs:
+        await src.send(a)
+    await mon.wait_packets(len(addrs))
+    assert mon.got() == [Packet(KEY_BASE | a) for a in addrs]
+
+
+@cocotb.test()
+async def packets_in_as_events(dut):
+    rng = random.Random(config()["seed"] + 1)
+    src, sink, mon, drv = ends(dut)
+    await reset(dut)
+    packets = [Packet(rng.getrandbits(32), rng.getrandbits(32) if i % 2 else None)
+               for i in range(60)]
+    for p in packets:
+        await drv.send(p)
+    await sink.wait_for(len(packets), timeout_ps=10_000_000)
+    assert [a for a, _ in sink.events] == [p.key & 0xffff for p in packets]
+
+
+@cocotb.test()
+async def errors_are_visible(dut):
+    src, sink, mon, drv = ends(dut)
+    await reset(dut)
+    await drv.send(Packet(5, header=Packet(5).header_byte() ^ 1))
+    for n in Packet(6).nibbles()[:3]:
+        await drv.send_symbol(SYMBOL_WIRES[n])
+    await drv.send_symbol(EOP_WIRES)
+    await drv.send_symbol(0b0110000)
+    await drv.send_symbol(EOP_WIRES)
+    await drv.send(Packet(7))
+    await Timer(1, "us")
+    await ReadOnly()
+    assert errors(dut) == {"timeout": 0, "timeouts": 0, "parity": 1, "framing": 1, "symbol": 1}
+    assert [a for a, _ in sink.events] == [7]
+
+
+@cocotb.test()
+async def delay_each_direction(dut):
+    eop_edges = []
+    src, sink, mon, drv = ends(dut, on_packet=lambda p: eop_edges.append(now(dut)))
+    await reset(dut)
+    # Outgoing: AER REQ in to EOP on the wires.
+    tx = []
+    for a in (0x0001, 0xBEEF, 0x0000):
+        await settle(dut)
+        dut.aer_in__data.value = a
+        dut.aer_in__req_n.value = 0
+        start = now(dut)
+        await mon.wait_packets(len(mon.packets) + 1)
+        tx.append(eop_edges[-1] - start)
+        await settle(dut)
+        dut.aer_in__req_n.value = 1
+        await Timer(1, "us")
+    # Incoming: EOP on the wires to AER REQ out.
+    rx = []
+    for key in (0x00000003, 0xFFFF0017):
+        for n in Packet(key).nibbles():
+            await drv.send_symbol(SYMBOL_WIRES[n])
+        req = cocotb.start_soon(edge_cycle(dut.aer_out__req_n, dut, rising=False))
+        await ReadOnly()
+        start = now(dut)                      # the EOP goes out after this edge
+        await Timer(1, "ps")
+        await drv.send_symbol(EOP_WIRES)
+        rx.append(await req - start)
+        await Timer(1, "us")
+    tx_cycles, rx_cycles = max(tx), max(rx)
+    throughput = json.loads((BUILD / "report" / "link" / "throughput.json").read_text()) \
+        if (BUILD / "report" / "link" / "throughput.json").exists() else None
+    record_latency("aer_spinn", max(tx_cycles, rx_cycles), PAPER_CYCLES,
+                   f"the slower direction, far end acking at once; out: {TX_DEF}; "
+                   f"in: {RX_DEF}",
+                   tx_cycles=tx_cycles, rx_cycles=rx_cycles, tx_definition=TX_DEF,
+                   rx_definition=RX_DEF, throughput=throughput)
+    dut._log.info(f"link delay: out {tx} in {rx}")
+    assert tx_cycles <= PAPER_CYCLES and rx_cycles <= PAPER_CYCLES
+
+
+def test_aer_spinn():
+    Bench(AerSpinn(clk_hz=48e6, key_base=KEY_BASE), "aer_spinn",
+          params={"seed": 51}).run("npod.testbench.test_aer_spinn")
