@@ -340,6 +340,7 @@ class NeuroPodSNN:
             self.gait = GAITS[per_tick[max(per_tick)]]
         # What the interface passes on (held-back spikes go out when they may).
         inputs = []
+        last = max(per_tick) if per_tick else start - 1
         for t in range(start, start + ticks):
             if t in per_tick:
                 self._pending = per_tick[t]
@@ -347,7 +348,7 @@ class NeuroPodSNN:
                 g = self._release(t)
                 if g is not None:
                     inputs.append((t, "input", g))
-            elif not per_tick or t > max(per_tick):
+            elif t > last:
                 break
         rec = self._sim.run(ticks, inputs)
         trains = rec.trains("output")
@@ -372,14 +373,16 @@ def run(schedule=(), ticks=0, design=Design(), min_spacing=SAFE_SPACING):
     return NeuroPodSNN(design, min_spacing=min_spacing).run(schedule, ticks)
 
 
-def run_batch(designs, schedule=(), ticks=0):
+def run_batch(designs, schedule=(), ticks=0, record_v=False):
     """Run many designs at once (one network made of all of them, see
-    :meth:`.network.Network.union`), all with the same ``schedule``. Returns one
-    ``{servo: FW ticks}`` map per design, and the simulator (for its timing)."""
+    :meth:`.network.Network.union`), all with the same ``schedule`` -- the raw network,
+    without the interface's hold-off. Returns one ``{servo: FW ticks}`` map per design,
+    and the simulator (for its timing and, with ``record_v``, its potentials; design
+    k's neurons are the k-th block of ``build_network().n_neurons``)."""
     designs = list(designs)
     nets = [build_network(d) for d in designs]
     big = Network.union(nets)
-    sim = big.build()
+    sim = big.build(record_v=record_v)
     per_tick = {}
     for t, g in schedule:
         per_tick[int(t)] = gait_code(g)

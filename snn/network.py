@@ -340,10 +340,15 @@ class Simulator:
         Membrane potential of every neuron now, mV (read-only copy).
     v_trace : numpy.ndarray or None
         With ``record_v``: shape (ticks, neurons), the potential before each tick.
+    v_after : numpy.ndarray or None
+        With ``record_v``: the potential after each tick's update, before a spike's
+        reset (how far above or below threshold each neuron came).
     delivery : str
         ``"dense"`` or ``"sparse"``, as chosen.
     last_run_s : float
         Wall time of the last :meth:`run`, seconds (the tick loop only).
+    last_record : SpikeRecord or None
+        What the last :meth:`run` returned.
     """
 
     #: Delay-buffer rows between two rebases (the buffer is a line, not a ring, so that
@@ -458,8 +463,10 @@ class Simulator:
         self._spk = np.zeros(n, dtype=bool)
         self._rec = []          # (tick, indices of the neurons that fired)
         self.last_run_s = 0.0
+        self.last_record = None
         self.record_v = bool(record_v)
         self._v_rows = []
+        self._va_rows = []
 
     # -- public ----------------------------------------------------------------------
 
@@ -472,6 +479,12 @@ class Simulator:
         if not self.record_v:
             return None
         return np.array(self._v_rows).reshape(-1, self._n)
+
+    @property
+    def v_after(self):
+        if not self.record_v:
+            return None
+        return np.array(self._va_rows).reshape(-1, self._n)
 
     def _source_rows(self, sources):
         """Presynaptic rows of the sources told to fire, from {name: indices}."""
@@ -524,7 +537,8 @@ class Simulator:
         start = time.perf_counter()
         self._advance(int(ticks), inject)
         self.last_run_s = time.perf_counter() - start
-        return self._record(n0, t0)
+        self.last_record = self._record(n0, t0)
+        return self.last_record
 
     def record(self):
         """All spikes since the simulator was built."""
@@ -556,6 +570,7 @@ class Simulator:
         lazy = self._lazy_reset
         rec = self._rec.append
         v_rows = self._v_rows.append if self.record_v else None
+        va_rows = self._va_rows.append if self.record_v else None
         v_rest = self._v_rest
         mul, add, ge, cnz = np.multiply, np.add, np.greater_equal, np.count_nonzero
         dense = self.delivery == "dense"
@@ -593,6 +608,8 @@ class Simulator:
                     u[sel] = val
                 hold.clear()
             # 3. threshold
+            if va_rows is not None:
+                va_rows(u + v_rest)
             ge(u, uthr, out=spk)
             src = inject.get(t) if inject else None
             if cnz(spk):

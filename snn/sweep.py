@@ -10,8 +10,11 @@ re-selection::
 
 A variant passes if, after every gait spike, its output becomes the new gait's target
 pattern (:func:`.gaits.settle_ticks`) within the paper's 23 ms, and the robot stays
-statically stable (:func:`.balance.track`) all along. The score is the worst settle
-time. Results go to ``--out`` (default ``build/snn/sweep.json``); the table printed
+statically stable (:func:`.balance.track`) all along. It is *robust* if, besides, no
+neuron ever came within ``MARGIN_MV`` of the other decision (the potential after the
+update at least that far above threshold when it fired, below when it did not): such a
+variant does not depend on the fine points of the integration, and gives the same spikes
+under Brian2. The score is the worst settle time. Results go to ``--out`` (default ``build/snn/sweep.json``); the table printed
 shows, for each parameter value, how many variants with it pass.
 
 Examples::
@@ -27,6 +30,8 @@ import os
 import sys
 import time
 
+import numpy as np
+
 from .balance import track
 from .cpg import Design, run_batch
 from .gaits import fw_events, settle_ticks
@@ -39,6 +44,7 @@ SCHEDULE = [(2, "walk"), (40, "trot"), (79, "run"), (117, "walk"), (156, "run"),
             (193, "trot"), (232, "walk"), (271, "walk")]
 TICKS = 310
 BOUND_MS = 23
+MARGIN_MV = 5.0
 
 #: The default grid, around the documented design.
 GRID = {
@@ -65,6 +71,20 @@ def evaluate(fw, ticks=TICKS, schedule=SCHEDULE):
     return {"ok": ok, "worst_settle_ms": worst, "settle_ms": settles, "margin_mm": margin}
 
 
+def margins(sim, n_variants):
+    """Per variant, the threshold margins (mV) of the last run of a batched simulator
+    made with ``record_v``: ``(fire, quiet)`` arrays (see the module docstring)."""
+    va = sim.v_after
+    thr = sim._uthr + sim._v_rest
+    fired = np.zeros(va.shape, dtype=bool)
+    rec = sim.last_record
+    fired[rec.ticks, rec.neurons] = True
+    over = np.where(fired, va - thr, np.inf).min(axis=0)
+    under = np.where(fired, np.inf, thr - va).min(axis=0)
+    return (over.reshape(n_variants, -1).min(axis=1),
+            under.reshape(n_variants, -1).min(axis=1))
+
+
 def sweep(grid, ticks=TICKS, schedule=SCHEDULE, chunk=400):
     """Run every combination of ``grid`` ({Design field: values}); return one row per
     variant (its parameters and :func:`evaluate`), and timing."""
@@ -81,17 +101,21 @@ def sweep(grid, ticks=TICKS, schedule=SCHEDULE, chunk=400):
             except ValueError as e:          # e.g. a window shorter than a ring hop
                 designs.append(e)
         good = [d for d in designs if isinstance(d, Design)]
-        outs, sim = run_batch(good, schedule, ticks) if good else ([], None)
+        outs, sim = run_batch(good, schedule, ticks, record_v=True) if good else ([], None)
         if sim is not None:
             sim_s += sim.last_run_s
             updates += sim.network.n_neurons * ticks
-        it = iter(outs)
+            fire, quiet = margins(sim, len(good))
+        it = iter(zip(outs, fire, quiet) if good else ())
         for values, d in zip(part, designs):
             row = dict(zip(names, values))
             if isinstance(d, Design):
-                row.update(evaluate(next(it), ticks, schedule))
+                out, f, q = next(it)
+                row.update(evaluate(out, ticks, schedule))
+                row.update({"fire_margin_mV": float(f), "quiet_margin_mV": float(q),
+                            "robust": bool(row["ok"] and min(f, q) >= MARGIN_MV)})
             else:
-                row.update({"ok": False, "error": str(d)})
+                row.update({"ok": False, "robust": False, "error": str(d)})
             rows.append(row)
     return rows, {"variants": len(rows), "simulated_s": sim_s,
                   "neuron_updates_per_s": updates / sim_s if sim_s else None}
@@ -128,17 +152,21 @@ def main(argv=None):
     rows, info = sweep(grid)
     wall = time.perf_counter() - t
     passing = [r for r in rows if r["ok"]]
-    best = sorted(passing, key=lambda r: (r["worst_settle_ms"], -r["margin_mm"]))[:10]
+    robust = [r for r in rows if r["robust"]]
+    best = sorted(robust, key=lambda r: (r["worst_settle_ms"],
+                                         -min(r["fire_margin_mV"], r["quiet_margin_mV"])))
     print(f"{info['variants']} variants in {wall:.1f} s "
           f"({info['neuron_updates_per_s'] / 1e6:.1f} M neuron-updates/s while "
-          f"simulating); {len(passing)} pass")
+          f"simulating); {len(passing)} pass, {len(robust)} with margins >= "
+          f"{MARGIN_MV:g} mV")
     for name, values in grid.items():
-        counts = ", ".join(f"{v:g}: {sum(1 for r in passing if r[name] == v)}/"
+        counts = ", ".join(f"{v:g}: {sum(1 for r in robust if r[name] == v)}/"
+                           f"{sum(1 for r in passing if r[name] == v)}/"
                            f"{sum(1 for r in rows if r[name] == v)}" for v in values)
-        print(f"  {name:9s} passing per value  {counts}")
+        print(f"  {name:9s} robust/pass/tried  {counts}")
     for r in best[:5]:
         print("  best:", {k: r[k] for k in grid}, "worst settle", r["worst_settle_ms"],
-              "ms, margin", round(r["margin_mm"], 1), "mm")
+              f"ms, margins {r['fire_margin_mV']:.1f} / {r['quiet_margin_mV']:.1f} mV")
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     with open(args.out, "w") as f:
         json.dump({"grid": grid, "schedule": SCHEDULE, "ticks": TICKS, "info": info,

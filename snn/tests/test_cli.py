@@ -83,3 +83,7 @@ def test_sweep_separates_good_from_bad(tmp_path):
     assert info["neuron_updates_per_s"] > 0
     best = [r for r in rows if r["w_drive"] == 8.0 and r["window"] == 3][0]
     assert best["worst_settle_ms"] == 6 and len(best["settle_ms"]) == len(sweep.SCHEDULE)
+    assert best["robust"] and best["fire_margin_mV"] > 10
+    # a window of 3 nA still blocks, but only just: it passes without the margins
+    rows, _ = sweep.sweep({"w_window": [3.0]})
+    assert rows[0]["ok"] and not rows[0]["robust"] and rows[0]["quiet_margin_mV"] < 1
