@@ -281,9 +281,10 @@ class NeuroPodSNN:
 
         ``input_addresses`` are gait spike addresses (0 walk, 1 trot, 2 run). If more
         than one arrives in the same tick, the last one counts (the FPGA sends them in
-        order, and only its newest gait is the one its LEDs show). An output neuron
-        ``s`` that fires in this tick gives address ``s`` (FW) now and ``12 + s`` (BW)
-        in the next tick.
+        order, and only its newest gait is the one its LEDs show). A spike that comes
+        less than ``min_spacing`` ticks after the last one passed to the network waits
+        (see the class). An output neuron ``s`` that fires in this tick gives address
+        ``s`` (FW) now and ``12 + s`` (BW) in the next tick.
 
         Raises
         ------
