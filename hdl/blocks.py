@@ -7,6 +7,8 @@ from .aer import Receiver, Sender
 from .decoder import PatternDecoder
 from .selector import GaitSelector
 from .servo import PWMBlock
+from .spinnlink import AerSpinn
+from .top import NeuroPod
 
 __all__ = ["BLOCKS", "PAPER"]
 
@@ -14,9 +16,11 @@ __all__ = ["BLOCKS", "PAPER"]
 BLOCKS = {
     "selector": lambda: GaitSelector(clk_hz=48e6),
     "aer_out": lambda: Sender(),
+    "aer_spinn": lambda: AerSpinn(clk_hz=48e6),
     "aer_in": lambda: Receiver(),
     "decoder": lambda: PatternDecoder(),
     "pwm": lambda: PWMBlock(clk_hz=48e6),
+    "top": lambda: NeuroPod(),
 }
 
 #: The paper's table (SPEC.md section 2): LUTs, registers, delay in cycles.

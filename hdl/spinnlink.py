@@ -133,20 +133,33 @@ class Transmitter(wiring.Component):
         def send(code):
             m.d.sync += [wires.eq(wires ^ code), waiting.eq(1)]
 
-        def code_of(nibble):
-            return Array(Const(c, 7) for c in CODE)[nibble]
+        def code_of(nibble, name):
+            code = Signal(7, name=name)
+            with m.Switch(nibble):
+                for value, wires_ in enumerate(CODE):
+                    with m.Case(value):
+                        m.d.comb += code.eq(wires_)
+            return code
+
+        current = Signal(4)                    # nibbles[index], for 1 <= index <= 17
+        with m.Switch(index):
+            for i in range(1, 18):
+                with m.Case(i):
+                    m.d.comb += current.eq(nibbles[4 * i:4 * i + 4])
+        first_code = code_of(incoming[:4], "first_code")
+        current_code = code_of(current, "current_code")
 
         m.d.comb += self.packets.ready.eq(~busy & ~partial & free)
         with m.If(self.packets.valid & self.packets.ready):
             m.d.sync += [nibbles.eq(incoming), index.eq(1), busy.eq(1), partial.eq(1),
                          last.eq(Mux(p.has_payload, 17, 9))]
-            send(code_of(incoming[:4]))
+            send(first_code)
         with m.Elif(busy & free):
             with m.If(index > last):
                 send(EOP)
                 m.d.sync += [busy.eq(0), partial.eq(0)]
             with m.Else():
-                send(code_of(nibbles.word_select(index, 4)))
+                send(current_code)
                 m.d.sync += index.eq(index + 1)
         with m.Elif(~busy & partial & free):
             send(EOP)                          # after a reset mid-packet
@@ -259,8 +272,11 @@ class Receiver(wiring.Component):
                 with m.If(index == 18):
                     m.d.sync += long.eq(1)           # too long: wait for the EOP
                 with m.Else():
-                    m.d.sync += [nibbles.word_select(index, 4).eq(nibble),
-                                 parity.eq(parity ^ nibble.xor()), index.eq(index + 1)]
+                    m.d.sync += [parity.eq(parity ^ nibble.xor()), index.eq(index + 1)]
+                    with m.Switch(index):
+                        for i in range(18):
+                            with m.Case(i):
+                                m.d.sync += nibbles[4 * i:4 * i + 4].eq(nibble)
             with m.Elif(is_eop):
                 restart()
                 framing = ~bad & (long | ~good_length)

@@ -47,6 +47,7 @@ def count(stat):
         "luts": sum(n for c, n in cells.items() if c in LUT_CELLS),
         "ffs": sum(n for c, n in cells.items() if c in FF_CELLS),
         "carry4": cells.get("CARRY4", 0),
+        "latches": sum(n for c, n in cells.items() if c in ("LDCE", "LDPE")),
         "bram": sum(n for c, n in cells.items() if c.startswith("RAMB")),
         "dsp": sum(n for c, n in cells.items() if c.startswith("DSP48")),
         "cells": cells,

@@ -29,7 +29,8 @@ def measure_latency(keys, jobs):
     for key in keys:
         (frag / f"{key}.json").unlink(missing_ok=True)
     cmd = [sys.executable, "-m", "pytest", "-q", "-n", str(jobs), "-p", "no:cacheprovider"]
-    cmd += [str(ROOT / "testbench" / f"test_{key}.py") for key in keys]
+    # The loopback test measures the link's throughput, which the link's entry reports.
+    cmd += [str(ROOT / "testbench" / f"test_{key}.py") for key in ["link_loop"] + keys]
     result = subprocess.run(cmd, cwd=ROOT)
     if result.returncode != 0:
         raise SystemExit("report: a block test failed, so its delay is not reported")
@@ -71,6 +72,9 @@ def main(argv=None):
     keys = list(BLOCKS)
     latency = measure_latency(keys, args.jobs)
     synth = synthesise_all(BLOCKS, BUILD / "synth", jobs=args.jobs)
+    latched = [k for k in keys if synth[k]["latches"]]
+    if latched:
+        raise SystemExit(f"report: latches in the netlist of {', '.join(latched)}")
     resources = {k: {"luts": synth[k]["luts"], "ffs": synth[k]["ffs"],
                      "paper_luts": PAPER[k]["luts"], "paper_regs": PAPER[k]["regs"],
                      "carry4": synth[k]["carry4"]} for k in keys}

@@ -1,0 +1,140 @@
+"""The NeuroPod top module: the six blocks of the paper's FPGA, wired as in its Fig. 2.
+
+Ref: Gutierrez-Galan et al. 2020, section 3; SPEC.md section 1::
+
+    buttons -> GaitSelector -> aer.Sender =AER=> AerSpinn ==2-of-7==> SpiNNaker
+    servos  <- PWMBlock <- PatternDecoder <- aer.Receiver <=AER= AerSpinn <==2-of-7==
+
+Every parameter lives in one :class:`Config`. The AER hops between blocks are on-chip and
+on one clock, so they are built without synchronisers (a synchroniser there only adds
+delay); the pins that come from outside -- buttons and both 2-of-7 links -- are all
+synchronised.
+"""
+
+from dataclasses import dataclass, field
+
+from amaranth import *
+from amaranth.lib import data, wiring
+from amaranth.lib.wiring import In, Out
+
+from . import aer
+from .calibration import CALIBRATION
+from .decoder import PatternDecoder
+from .selector import GaitSelector
+from .servo import N_SERVOS, PWMBlock
+from .spinnlink import AerSpinn, Link
+
+__all__ = ["Config", "NeuroPod", "StatusLayout"]
+
+
+@dataclass(frozen=True)
+class Config:
+    """Everything a user may change about the top, in one place.
+
+    Attributes
+    ----------
+    clk_hz : the board's clock (the ZTEX 2.13c's 48 MHz).
+    debounce_s, buttons_active_low : the gait buttons (see ``selector.GaitSelector``).
+    gait_base : AER address of walk; gait g is sent as ``gait_base + g``.
+    key_base : routing-key bits ORed onto every event sent to SpiNNaker.
+    tx_timeout_s : how long SpiNNaker may take to ack before ``status.timeout``.
+    rx_timeout_s : how long a lone changed wire waits for its partner.
+    frame_hz, calibration : the servos (see ``servo.PWMBlock``, ``calibration``).
+    """
+
+    clk_hz: float = 48e6
+    debounce_s: float = 5e-3
+    buttons_active_low: bool = False
+    gait_base: int = 0
+    key_base: int = 0
+    tx_timeout_s: float = 100e-6
+    rx_timeout_s: float = 10e-6
+    frame_hz: float = 50.0
+    calibration: tuple = field(default=CALIBRATION)
+
+
+#: The status port: everything the top can show about itself.
+StatusLayout = data.StructLayout({
+    "gait": 2,
+    "link": AerSpinn.ErrorLayout,
+    "decoder_errors": 8,
+})
+
+
+class NeuroPod(wiring.Component):
+    """The whole FPGA design.
+
+    Members
+    -------
+    up, down : In(1)
+        Gait buttons (asynchronous, bouncing).
+    leds : Out(2)
+        The gait in binary.
+    status_leds : Out(2)
+        Bit 0: the link has seen an error or an overdue ack; bit 1: the decoder has
+        dropped an event with an unknown address.
+    tx : Out(Link)
+        Outgoing 2-of-7 link to SpiNNaker (7 data out, ack in).
+    rx : In(Link)
+        Incoming 2-of-7 link from SpiNNaker (7 data in, ack out).
+    pwm : Out(1).array(12)
+        Servo pins, in the joint order of ``calibration.JOINT_ORDER``.
+    status : Out(StatusLayout)
+        Counters and state for a debugger or a status display.
+    """
+
+    up: In(1)
+    down: In(1)
+    leds: Out(2)
+    status_leds: Out(2)
+    tx: Out(Link)
+    rx: In(Link)
+    pwm: Out(1).array(N_SERVOS)
+    status: Out(StatusLayout)
+
+    def __init__(self, config=None):
+        self.config = config = config or Config()
+        if not isinstance(config, Config):
+            raise TypeError(f"config must be a top.Config, not {config!r}")
+        # The blocks are made here, not in elaborate, so that a test bench can probe them.
+        self.selector = GaitSelector(config.clk_hz, config.debounce_s,
+                                     config.buttons_active_low)
+        self.aer_out = aer.Sender(base=config.gait_base, synchronise=False)
+        self.aer_spinn = AerSpinn(config.clk_hz, config.key_base, config.tx_timeout_s,
+                                  config.rx_timeout_s, synchronise=False)
+        self.aer_in = aer.Receiver(synchronise=False)
+        self.decoder = PatternDecoder(error_bits=8)
+        self.pwm_block = PWMBlock(config.clk_hz, config.frame_hz, config.calibration)
+        super().__init__()
+
+    def elaborate(self, platform):
+        m = Module()
+        m.submodules.selector = sel = self.selector
+        m.submodules.aer_out = out = self.aer_out
+        m.submodules.aer_spinn = link = self.aer_spinn
+        m.submodules.aer_in = inp = self.aer_in
+        m.submodules.decoder = dec = self.decoder
+        m.submodules.pwm = pwm = self.pwm_block
+
+        m.d.comb += [
+            sel.up.eq(self.up), sel.down.eq(self.down), self.leds.eq(sel.leds),
+            out.gait.eq(sel.gait), out.new_mode.eq(sel.new_mode),
+        ]
+        wiring.connect(m, out.aer, link.aer_in)
+        wiring.connect(m, link.tx, wiring.flipped(self.tx))
+        wiring.connect(m, wiring.flipped(self.rx), link.rx)
+        wiring.connect(m, link.aer_out, inp.aer)
+        wiring.connect(m, inp.events, dec.events)
+        m.d.comb += pwm.enables.eq(dec.enables)
+        m.d.comb += [self.pwm[i].eq(pwm.pwm[i]) for i in range(N_SERVOS)]
+
+        e = link.errors
+        m.d.comb += [
+            self.status.gait.eq(sel.gait),
+            self.status.link.eq(e),
+            self.status.decoder_errors.eq(dec.errors),
+            self.status_leds[0].eq(e.timeout | (e.timeouts != 0) | (e.parity != 0) |
+                                   (e.framing != 0) | (e.symbol != 0)),
+            self.status_leds[1].eq(dec.errors != 0),
+        ]
+        return m
