@@ -11,10 +11,15 @@ __all__ = ["Gait", "Debouncer", "GaitSelector"]
 
 
 class Gait(enum.Enum, shape=2):
-    """Gait codes, as sent to SpiNNaker and shown on the LEDs in binary."""
+    """Gait codes, as sent to SpiNNaker and shown on the LEDs in binary.
+
+    ``HOME`` (both LEDs lit) is the state after reset, before any gait was chosen: the
+    robot stands at home and nothing has been sent. It is never sent.
+    """
     WALK = 0
     TROT = 1
     RUN = 2
+    HOME = 3
 
 
 class Debouncer(wiring.Component):
@@ -71,6 +76,10 @@ class GaitSelector(wiring.Component):
 
     Decisions (README, "Gait selector"):
 
+    * After reset the robot is at home (``gait`` = ``HOME``, both LEDs lit) and nothing
+      has been sent: the network on SpiNNaker stays idle until told a gait. The first
+      ``up`` chooses walk; ``down`` at home does nothing. The robot cannot be sent home
+      again (the network has no such command): reset does that.
     * Saturating: ``up`` at run and ``down`` at walk change nothing (a robot that wraps
       from run to walk on one more press would surprise its user).
     * A press that changes nothing gives no ``new_mode``; so does pressing both buttons
@@ -94,7 +103,7 @@ class GaitSelector(wiring.Component):
     buttons : Out(2)
         Debounced levels (bit 0 up, bit 1 down), pressed = 1.
     gait : Out(Gait)
-        The selected gait (walk after reset).
+        The selected gait (``HOME`` after reset).
     new_mode : Out(1)
         High for one cycle whenever ``gait`` changes.
     leds : Out(2)
@@ -104,7 +113,7 @@ class GaitSelector(wiring.Component):
     up: In(1)
     down: In(1)
     buttons: Out(2)
-    gait: Out(Gait)
+    gait: Out(Gait, init=Gait.HOME)
     new_mode: Out(1)
     leds: Out(2)
 
@@ -135,8 +144,10 @@ class GaitSelector(wiring.Component):
         press_down = db_down.accept & ~db_down.o
         m.d.sync += self.new_mode.eq(0)
         with m.If(press_up & ~press_down & (self.gait != Gait.RUN)):
+            # 2-bit wrap: HOME (3) + 1 is WALK (0).
             m.d.sync += [self.gait.eq(self.gait.as_value() + 1), self.new_mode.eq(1)]
-        with m.Elif(press_down & ~press_up & (self.gait != Gait.WALK)):
+        with m.Elif(press_down & ~press_up & (self.gait != Gait.WALK) &
+                    (self.gait != Gait.HOME)):
             m.d.sync += [self.gait.eq(self.gait.as_value() - 1), self.new_mode.eq(1)]
         m.d.comb += self.leds.eq(self.gait)
         return m

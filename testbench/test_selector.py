@@ -63,27 +63,33 @@ async def start(dut):
     return Strobes(dut), random.Random(config()["seed"])
 
 
+HOME = 3
+
+
 @cocotb.test()
-async def resets_to_walk(dut):
+async def resets_to_home(dut):
     await reset(dut)
     await wait_cycles(dut, 10)
     await ReadOnly()
-    assert gait(dut) == 0 and int(dut.leds.value) == 0 and int(dut.new_mode.value) == 0
+    assert gait(dut) == HOME and int(dut.leds.value) == HOME
+    assert int(dut.new_mode.value) == 0
 
 
 @cocotb.test()
 async def bouncing_presses_step_once_each_and_saturate(dut):
     strobes, rng = await start(dut)
+    await press(dut, "down", rng)
+    assert gait(dut) == HOME and strobes.count == 0, "down at home must do nothing"
     seen = []
-    for _ in range(3):
+    for _ in range(4):
         await press(dut, "up", rng)
         seen.append((gait(dut), int(dut.leds.value)))
-    assert seen == [(1, 1), (2, 2), (2, 2)], seen
-    assert strobes.count == 2, "up at run must not strobe new_mode"
+    assert seen == [(0, 0), (1, 1), (2, 2), (2, 2)], seen
+    assert strobes.count == 3, "up at run must not strobe new_mode"
     for _ in range(3):
         await press(dut, "down", rng)
     assert gait(dut) == 0
-    assert strobes.count == 4, "down at walk must not strobe new_mode"
+    assert strobes.count == 5, "down at walk must not strobe new_mode"
 
 
 @cocotb.test()
@@ -93,14 +99,16 @@ async def short_glitch_is_ignored(dut):
     await Timer(4, "ms")          # shorter than the 5 ms debounce time
     dut.up.value = 0
     await Timer(10, "ms")
-    assert gait(dut) == 0 and strobes.count == 0
+    assert gait(dut) == HOME and strobes.count == 0
 
 
 @cocotb.test()
 async def both_buttons_together_cancel(dut):
     strobes, rng = await start(dut)
     await press(dut, "up", rng)
-    assert gait(dut) == 1 and strobes.count == 1
+    await press(dut, "up", rng)
+    assert gait(dut) == 1 and strobes.count == 2
+    strobes.count = 1
     await settle(dut)
     dut.up.value = 1
     dut.down.value = 1
@@ -120,16 +128,16 @@ async def both_buttons_together_cancel(dut):
 
 
 @cocotb.test()
-async def reset_mid_press_returns_to_walk(dut):
+async def reset_mid_press_returns_home(dut):
     strobes, rng = await start(dut)
     await press(dut, "up", rng)
     dut.up.value = 1
     await Timer(3, "ms")          # debounce under way
     await reset(dut)
     await Timer(1, "ms")          # still held, but the debounce restarted
-    assert gait(dut) == 0 and strobes.count == 1
+    assert gait(dut) == HOME and strobes.count == 1
     await Timer(6, "ms")          # the held button now counts as a new press
-    assert gait(dut) == 1 and strobes.count == 2
+    assert gait(dut) == 0 and strobes.count == 2
     dut.up.value = 0
 
 

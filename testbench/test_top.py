@@ -80,14 +80,16 @@ def ends(dut, **kw):
 async def button_presses_leave_as_packets(dut):
     mon, drv = ends(dut, delay_ps=300_000)
     await reset(dut)
-    plan = [("up", 1), ("up", 2), ("up", None), ("down", 1), ("down", 0), ("down", None)]
+    plan = [("down", None), ("up", 0), ("up", 1), ("up", 2), ("up", None), ("down", 1),
+            ("down", 0), ("down", None)]
     expected = []
     for pin, gait in plan:
         await press(dut, pin)
         if gait is not None:
             expected.append(Packet(CONFIG.key_base | (CONFIG.gait_base + gait)))
         assert mon.got() == expected, (pin, gait, mon.got())
-        assert int(dut.leds.value) == (gait if gait is not None else int(dut.leds.value))
+        if gait is not None:
+            assert int(dut.leds.value) == gait
     assert int(dut.leds.value) == 0 and mon.errors == []
 
 
