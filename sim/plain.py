@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
         top->clk = 0;
         top->eval();
         if (i == 3) top->rst = 0;
-        edges += top->pwm___05F0;              // read an output, as a test bench would
+        edges += top->pwm_bus;            // read an output, as a test bench would
     }
     auto t1 = std::chrono::steady_clock::now();
     double s = std::chrono::duration<double>(t1 - t0).count();

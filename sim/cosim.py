@@ -1,0 +1,236 @@
+"""The co-simulation's cocotb side: SpiNNaker (the spiking CPG) on the far end of the
+top's real 2-of-7 links, a user pressing the buttons, and recorders at the pins.
+
+Runs inside the simulator (``python -m npod.sim`` starts it). Nothing on the path is
+mocked: button pins -> selector -> AER out -> link transmitter -> 2-of-7 wires ->
+:class:`~npod.testbench.spinnbfm.LinkMonitor` (SpiNNaker receiving) -> the network ->
+:class:`~npod.testbench.spinnbfm.LinkDriver` (SpiNNaker sending) -> 2-of-7 wires ->
+link receiver -> AER in -> decoder -> PWM block -> servo pins. Python wakes only on
+events: a network tick, a symbol on a link, an edge on a servo pin, a button's bounce.
+
+Writes ``raw.json`` in the output folder for :mod:`npod.sim.analysis`.
+"""
+
+import json
+import random
+import sys
+import time
+from collections import deque
+from pathlib import Path
+
+import cocotb
+from cocotb.triggers import Event, ReadOnly, Timer
+from cocotb.utils import get_sim_time
+
+from npod.snn.cpg import NeuroPodSNN
+from npod.testbench.harness import config
+from npod.testbench.spinnbfm import LinkDriver, LinkMonitor, Packet
+from npod.testbench.tbutil import now, reset
+
+PS = 1e12
+
+
+class PinRecorder:
+    """Every pulse on the 12 servo pins, as (rise cycle, width in cycles), per channel."""
+
+    def __init__(self, dut, on_change=None):
+        self.dut = dut
+        self.pulses = [[] for _ in range(12)]
+        self._rise = [None] * 12
+        self.on_change = on_change
+        cocotb.start_soon(self._run())
+
+    async def _run(self):
+        dut = self.dut
+        prev = 0
+        while True:
+            await dut.pwm_bus.value_change
+            value = int(dut.pwm_bus.value)
+            c = now(dut)
+            changed = value ^ prev
+            for ch in range(12):
+                if changed >> ch & 1:
+                    if value >> ch & 1:
+                        self._rise[ch] = c
+                    elif self._rise[ch] is not None:
+                        self.pulses[ch].append((self._rise[ch], c - self._rise[ch]))
+                        self._rise[ch] = None
+            prev = value
+            if self.on_change:
+                self.on_change("pwm_bus", value)
+
+
+class Waves:
+    """VCD of the top's ports in given windows only (pyvcd), one file per window."""
+
+    SIGNALS = [("up", 1), ("down", 1), ("leds", 2), ("status_leds", 2), ("tx__data", 7),
+               ("tx__ack", 1), ("rx__data", 7), ("rx__ack", 1), ("pwm_bus", 12)]
+
+    def __init__(self, dut, windows, out_dir):
+        self.dut, self.windows, self.out_dir = dut, list(windows), Path(out_dir)
+        self.writer = None
+        self.vars = {}
+        self.files = []
+        self._fh = None
+        if self.windows:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+            for name, _ in self.SIGNALS:
+                if name != "pwm_bus":
+                    cocotb.start_soon(self._watch(name))
+            cocotb.start_soon(self._schedule())
+
+    async def _watch(self, name):
+        sig = getattr(self.dut, name)
+        while True:
+            await sig.value_change
+            self.change(name, int(sig.value))
+
+    def change(self, name, value):
+        if self.writer is not None:
+            self.writer.change(self.vars[name], int(get_sim_time("ps")), value)
+
+    async def _schedule(self):
+        from vcd import VCDWriter
+        for i, (start, stop, label) in enumerate(self.windows):
+            delay = start - get_sim_time("ps")
+            if delay > 0:
+                await Timer(int(delay), "ps")
+            path = self.out_dir / f"switch{i + 1}_{label}.vcd"
+            self._fh = open(path, "w")
+            self.writer = VCDWriter(self._fh, timescale="1 ps", date="NeuroPod co-simulation",
+                                    init_timestamp=int(get_sim_time("ps")))
+            self.vars = {}
+            for name, width in self.SIGNALS:
+                if name == "pwm_bus":
+                    self.vars[name] = self.writer.register_var("top", "pwm", "wire", size=12)
+                else:
+                    self.vars[name] = self.writer.register_var("top", name, "wire", size=width)
+            t = int(get_sim_time("ps"))
+            for name, _ in self.SIGNALS:
+                self.writer.change(self.vars[name], t, int(getattr(self.dut, name).value))
+            await Timer(int(stop - start), "ps")
+            self.writer.close()
+            self._fh.close()
+            self.writer = None
+            self.files.append(str(path))
+
+
+@cocotb.test()
+async def cosim(dut):
+    cfg = config()
+    plan = cfg["plan"]
+    tsf = plan["time_scale_factor"]
+    tick_ps = round(plan["tick_s"] * PS)
+    duration_ps = round(cfg["duration_s"] * PS)
+    out = Path(cfg["out"])
+    out.mkdir(parents=True, exist_ok=True)
+    rng = random.Random(cfg["seed"])
+    gait_base, spinn_key = cfg["gait_base"], cfg["spinn_key_base"]
+
+    snn = NeuroPodSNN(time_scale_factor=tsf)
+    gait_in = []                  # gait spikes for the next tick
+    log = {"gait_packets": [], "unknown_packets": [], "outputs": [], "presses": []}
+
+    def from_fpga(packet):
+        addr = packet.key & 0xffff
+        g = addr - gait_base
+        t = get_sim_time("ps") / PS
+        if 0 <= g <= 2:
+            gait_in.append(g)
+            log["gait_packets"].append([t, g])
+        else:
+            log["unknown_packets"].append([t, packet.key])
+
+    monitor = LinkMonitor(dut.tx__data, dut.tx__ack, delay_ps=cfg["spinn_ack_ps"],
+                          on_packet=from_fpga)
+    driver = LinkDriver(dut.rx__data, dut.rx__ack)
+    waves = Waves(dut, cfg["windows"], out / "waves")
+    pins = PinRecorder(dut, on_change=waves.change if cfg["windows"] else None)
+    queue = deque()
+    wake = Event()
+
+    dut.up.value = 0
+    dut.down.value = 0
+    await reset(dut)
+
+    async def sender():
+        while True:
+            while not queue:
+                wake.clear()
+                await wake.wait()
+            await driver.send(Packet(spinn_key | queue.popleft()))
+
+    async def ticker():
+        k = 0
+        while True:
+            inputs = list(gait_in)
+            gait_in.clear()
+            fired = snn.step(inputs)
+            if fired:
+                log["outputs"].append([k, fired])
+                queue.extend(fired)
+                wake.set()
+            k += 1
+            await Timer(tick_ps * k - get_sim_time("ps"), "ps")
+
+    async def press(button):
+        pin = getattr(dut, button)
+        bounce_end = get_sim_time("ps") + cfg["press"]["bounce"] * PS
+        while get_sim_time("ps") < bounce_end:
+            pin.value = rng.randint(0, 1)
+            await Timer(rng.randint(20_000_000, 150_000_000), "ps")     # 20-150 us
+        pin.value = 1
+        await Timer(round(cfg["press"]["hold"] * PS), "ps")
+        for _ in range(rng.randint(1, 4)):                            # release bounce
+            pin.value = 0
+            await Timer(rng.randint(20_000_000, 100_000_000), "ps")
+            pin.value = 1
+            await Timer(rng.randint(5_000_000, 50_000_000), "ps")
+        pin.value = 0
+
+    async def user():
+        for ph in plan["phases"]:
+            for button, t in zip(ph["buttons"], ph["press_s"]):
+                delay = round(t * PS) - get_sim_time("ps")
+                if delay > 0:
+                    await Timer(delay, "ps")
+                log["presses"].append([get_sim_time("ps") / PS, button, ph["gait"]])
+                await press(button)
+
+    cocotb.start_soon(sender())
+    cocotb.start_soon(ticker())
+    cocotb.start_soon(user())
+
+    from tqdm import tqdm
+    wall0 = time.perf_counter()
+    cycles0 = now(dut)
+    step_ps = max(tick_ps, round(0.05 * PS))
+    with tqdm(total=round(cfg["duration_s"], 3), unit="s", desc="simulated", file=sys.stderr,
+              disable=not cfg.get("progress", True),
+              bar_format="{desc}: {n:.2f}/{total:.2f} s |{bar}| {elapsed}<{remaining} {postfix}") as bar:
+        while get_sim_time("ps") < duration_ps:
+            await Timer(min(step_ps, duration_ps - get_sim_time("ps")), "ps")
+            wall = time.perf_counter() - wall0
+            bar.n = round(get_sim_time("ps") / PS, 3)
+            bar.set_postfix_str(f"{(now(dut) - cycles0) / max(wall, 1e-9) / 1e6:.2f} M cycles/s")
+    wall = time.perf_counter() - wall0
+    await ReadOnly()
+    raw = {
+        "config": {k: v for k, v in cfg.items() if k != "plan"},
+        "plan": plan,
+        "tick_ps": tick_ps,
+        "ticks": snn.tick,
+        "snn_sent": snn.sent,
+        "cycles": now(dut) - cycles0,
+        "wall_s": wall,
+        "simulated_s": get_sim_time("ps") / PS,
+        "pulses": pins.pulses,
+        "link": {"to_spinnaker": len(monitor.packets), "bad_to_spinnaker": monitor.errors,
+                 "illegal_to_spinnaker": len(monitor.illegal),
+                 "from_spinnaker": driver.symbols_sent},
+        "status": int(dut.status.value),
+        "status_leds": int(dut.status_leds.value),
+        "waves": waves.files,
+        **log,
+    }
+    (out / "raw.json").write_text(json.dumps(raw))

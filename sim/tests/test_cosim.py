@@ -1,0 +1,112 @@
+"""The whole loop -- buttons, FPGA top under Verilator, 2-of-7 links, spiking CPG as
+SpiNNaker, servo pins -- judged at the pins.
+
+Configurations (all at the real 48 MHz clock and 50 Hz PWM frame):
+
+* ``fast``: time_scale_factor 30 (a network tick is 30 ms of robot time, one and a half
+  PWM frames), scenario ``all_switches.toml``: home -> walk, then all six ordered gait
+  changes, each phase 8 ticks of settling plus three gait cycles;
+* ``robot``: time_scale_factor 100, as on the robot, for home -> walk -> trot.
+"""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from npod.sim.__main__ import write_outputs
+from npod.sim.analysis import analyse_run
+from npod.sim.run import run_cosim
+from npod.sim.scenario import DEFAULT
+from npod.testbench.harness import BUILD, ROOT
+
+SCENARIOS = ROOT / "sim" / "scenarios"
+
+
+@pytest.fixture(scope="module")
+def fast():
+    out = BUILD / "test_sim" / "fast"
+    raw = run_cosim(SCENARIOS / "all_switches.toml", time_scale_factor=30,
+                    waves_window_ms=60, out=out, progress=False)
+    summary, series = analyse_run(raw)
+    return raw, summary, out
+
+
+def test_every_gait_and_every_switch_at_the_pins(fast):
+    raw, summary, _ = fast
+    assert [p["seen"] for p in summary["phases"]] == \
+        ["walk", "trot", "run", "trot", "walk", "run", "walk"]
+    pairs = {(s["from"], s["to"]) for s in summary["switches"]}
+    assert pairs == {("home", "walk"), ("walk", "trot"), ("trot", "run"), ("run", "trot"),
+                     ("trot", "walk"), ("walk", "run"), ("run", "walk")}
+    for sw in summary["switches"]:
+        assert sw["settle_ms_network"] is not None, sw
+        assert sw["settle_ms_network"] <= 23.0, sw         # the paper's bound
+    print("worst settle (ms of network time):", summary["worst_settle_ms_network"])
+
+
+def test_no_pulse_cut_short_or_doubled_and_the_robot_stands(fast):
+    raw, summary, _ = fast
+    assert summary["pins"]["pulses"] > 12 * 100
+    assert summary["pins"]["bad_width"] == 0 and summary["pins"]["bad_frame"] == 0
+    assert summary["stable"] and summary["balance_margin_mm"] > 0
+    assert summary["link"]["bad_to_spinnaker"] == [] and summary["unknown_packets_from_fpga"] == 0
+    assert raw["status_leds"] == 0, "the top saw a link or decoder error"
+
+
+def test_outputs_are_written(fast):
+    raw, _, out = fast
+    summary = write_outputs(raw, out, animation=True)
+    saved = json.loads((out / "summary.json").read_text())
+    assert saved["switches"] == summary["switches"]
+    for key in ("scenario", "phases", "switches", "balance_margin_mm", "simulated_s",
+                "wall_s", "cycles", "cycles_per_s"):
+        assert key in saved
+    cmds = json.loads((out / "servo_commands.json").read_text())
+    assert len(cmds) == 12 and all(len(v) > 5 for v in cmds.values())
+    for name in ("raster.png", "gait_diagram.png", "joint_angles.png", "hexapod.gif"):
+        assert (out / name).stat().st_size > 1000, name
+    waves = sorted((out / "waves").glob("*.vcd"))
+    assert len(waves) == 7 and "$var" in waves[0].read_text()[:4000]
+
+
+def test_robot_configuration_switch(tmp_path):
+    scenario = tmp_path / "walk_trot.toml"
+    scenario.write_text('name = "walk-trot"\nhome_s = 0.1\nsettle_ticks = 8\n'
+                        '[[phase]]\ngait = "walk"\ncycles = 3\n'
+                        '[[phase]]\ngait = "trot"\ncycles = 3\n')
+    raw = run_cosim(scenario, time_scale_factor=100, waves_window_ms=0,
+                    out=BUILD / "test_sim" / "robot", progress=False)
+    summary, _ = analyse_run(raw)
+    assert [p["seen"] for p in summary["phases"]] == ["walk", "trot"]
+    assert all(s["settle_ms_network"] <= 23.0 for s in summary["switches"]), summary["switches"]
+    assert summary["pins"]["bad_width"] == 0 and summary["stable"]
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--time-scale-factor", "-3"], "must be > 0"),
+    (["--duration", "abc"], "is not a number"),
+    (["--scenario", "no/such/file.toml"], "does not exist"),
+    (["--waves-window", "-1"], "must be >= 0"),
+    (["--bogus"], "unrecognized arguments"),
+])
+def test_bad_options_are_refused(args, message):
+    r = subprocess.run([sys.executable, "-m", "npod.sim", *args], capture_output=True,
+                       text=True, cwd=ROOT)
+    assert r.returncode == 2 and message in r.stderr, r.stderr
+
+
+def test_bad_scenario_names_the_field(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[[phase]]\ngait = "gallop"\n')
+    r = subprocess.run([sys.executable, "-m", "npod.sim", "--scenario", str(bad)],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 2 and "'gallop'" in r.stderr and "walk" in r.stderr
+
+
+def test_default_scenario_has_three_cycles_per_gait():
+    from npod.sim.scenario import load
+    s = load(DEFAULT)
+    assert [p.gait for p in s.phases] == ["walk", "trot", "run", "walk"]
+    assert all(p.cycles >= 3 and p.duration_s is None for p in s.phases)
