@@ -7,15 +7,16 @@ STAMP  := $(VENV)/.installed
 JOBS   ?= 2
 export PYTHONPATH := $(CURDIR)
 
-.PHONY: all venv test lint report snn bench clean help
+.PHONY: all venv test lint report sim snn bench clean help
 all: test
 
 help:
-	@echo "make test    - every test (cocotb under Verilator, and the SNN), in parallel ($(JOBS) jobs)"
+	@echo "make sim     - the full-system co-simulation: build/sim/ (SIM_ARGS=... for options)"
+	@echo "make test    - every test (cocotb under Verilator, the SNN, the co-simulation)"
 	@echo "make lint    - verilator --lint-only -Wall on the generated Verilog"
 	@echo "make report  - build/report/{latency.json,resources.json,modules.md}"
 	@echo "make snn     - build/snn/: spikes, summary and rasters of the spiking CPG"
-	@echo "make bench   - build/bench/: speed benchmarks"
+	@echo "make bench   - build/bench/: speed of the SNN and of the co-simulation"
 	@echo "make clean   - remove build/ (keeps .venv)"
 
 $(STAMP): requirements.txt
@@ -34,11 +35,15 @@ lint: $(STAMP)
 report: $(STAMP)
 	$(VPY) -m npod.testbench.report
 
+sim: $(STAMP)
+	$(VPY) -m npod.sim $(SIM_ARGS)
+
 snn: $(STAMP)
 	$(VPY) -m npod.snn
 
 bench: $(STAMP)
 	$(VPY) -m npod.snn.bench
+	$(VPY) -m npod.sim.bench
 
 clean:
 	rm -rf build .pytest_cache

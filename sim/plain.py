@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
         top->clk = 0;
         top->eval();
         if (i == 3) top->rst = 0;
-        edges += top->pwm_bus;            // read an output, as a test bench would
+        edges += top->OUTPUT;             // read an output, as a test bench would
     }
     auto t1 = std::chrono::steady_clock::now();
     double s = std::chrono::duration<double>(t1 - t0).count();
@@ -48,8 +48,12 @@ int main(int argc, char** argv) {
 class PlainHarness:
     """Builds ``component`` (as module ``top``) into a C++-clocked Verilator binary."""
 
-    def __init__(self, component, build_dir, cflags=("-O1",)):
+    def __init__(self, component, build_dir, cflags=("-O1",), output=None):
         self.build_dir = Path(build_dir)
+        # The output the loop reads: the servo bus of the co-simulation's top, or else
+        # the first servo pin (Verilator mangles `__` to `___05F`).
+        names = [name for name in component.signature.members]
+        self.output = output or ("pwm_bus" if "pwm_bus" in names else "pwm___05F0")
         self.verilog = verilog.convert(component, name="top", emit_src=False)
         self.cflags = cflags
 
@@ -59,7 +63,7 @@ class PlainHarness:
         d = self.build_dir
         d.mkdir(parents=True, exist_ok=True)
         (d / "top.v").write_text(self.verilog)
-        (d / "main.cpp").write_text(_MAIN)
+        (d / "main.cpp").write_text(_MAIN.replace("OUTPUT", self.output))
         cmd = ["verilator", "--cc", "--exe", "--build", "-j", "2", "-Wno-fatal", "-Wno-lint",
                "-Wno-style", "--top-module", "top", "--prefix", "Vtop", "-Mdir", str(d / "obj"),
                "-o", "plain"]
