@@ -1,0 +1,217 @@
+"""The board platform: the pin file's checks and the constraints Amaranth generates.
+
+Plain Python (no simulator, no synthesis): the board file is read and checked before any
+tool runs, and ``platform.build(..., do_build=False)`` writes the XDC that nextpnr-xilinx
+reads.
+"""
+
+import re
+import tomllib
+
+import pytest
+
+from npod.hdl.bitstream import check_constraints, top_ports
+from npod.hdl.platform import (BOARD_FILE, CLOCK_PIN, CSG324_BALLS, NeuroPodBoard,
+                               NeuroPodPlatform, check_pins_against_db, load_board,
+                               parse_board)
+from npod.hdl.servo import N_SERVOS
+
+TEXT = BOARD_FILE.read_text()
+
+
+def board_text(old, new, count=1):
+    """The shipped board file with one pin entry changed."""
+    assert TEXT.count(old) >= count, old
+    return TEXT.replace(old, new, count)
+
+
+def parse_text(text):
+    return parse_board(tomllib.loads(text), source="test.toml")
+
+
+def test_csg324_grid():
+    # 18 rows (A..V without I, O, Q, S) by 18 columns.
+    assert len(CSG324_BALLS) == 324
+    assert {"A1", "P15", "V18", "U9"} <= CSG324_BALLS
+    assert not {"I1", "O5", "Q3", "S7", "W1", "A19", "A0", "P"} & CSG324_BALLS
+
+
+def test_shipped_board_file():
+    board = load_board()
+    pins = list(board.pins())
+    assert len(pins) == 1 + 2 + 2 + 2 + N_SERVOS + 8 + 8
+    assert board.group("clock", "clk48")[0].pin == CLOCK_PIN == "P15"
+    assert all(p.pin in CSG324_BALLS for p in pins)
+    assert len({p.pin for p in pins}) == len(pins)
+    assert all(p.iostandard and p.connects for p in pins)
+
+
+@pytest.mark.parametrize("bad", ["W3", "I5", "A19", "P0", "Z99", "15P", ""])
+def test_pin_not_on_the_package_is_an_error(bad):
+    text = board_text('up   = { pin = "H15"', f'up   = {{ pin = "{bad}"')
+    with pytest.raises(ValueError) as info:
+        parse_text(text)
+    message = str(info.value)
+    assert f"buttons.up: pin '{bad}' is not a ball of the csg324 package" in message
+
+
+def test_duplicated_pin_is_an_error():
+    text = board_text('down = { pin = "J13"', 'down = { pin = "H15"')
+    with pytest.raises(ValueError, match=r"pin H15 is used twice: by buttons\.up and by "
+                                         r"buttons\.down"):
+        parse_text(text)
+
+
+def test_duplicate_across_groups_names_both():
+    text = board_text('{ pin = "V5",  iostandard', '{ pin = "T8",  iostandard')
+    with pytest.raises(ValueError, match=r"pin T8 is used twice: by servos\.pwm\[11\] and "
+                                         r"by spinnaker_link\.tx_data\[0\]"):
+        parse_text(text)
+
+
+def test_every_problem_is_listed():
+    text = board_text('down = { pin = "J13"', 'down = { pin = "X1"')
+    text = text.replace('{ pin = "J14", iostandard = "LVCMOS33"',
+                        '{ pin = "J14", iostandard = "LVCMOS99"')
+    with pytest.raises(ValueError) as info:
+        parse_text(text)
+    assert "buttons.down: pin 'X1'" in str(info.value)
+    assert "leds.gait[0] (pin J14): iostandard 'LVCMOS99'" in str(info.value)
+
+
+@pytest.mark.parametrize("old, new, match", [
+    ('up   = { pin = "H15", iostandard = "LVCMOS33", ', 'up   = { pin = "H15", ',
+     r"buttons\.up: missing iostandard"),
+    (', connects = "PLACEHOLDER: base board push button \'up\' (gait up)"', "",
+     r"buttons\.up: missing connects"),
+    ('connects = "PLACEHOLDER: base board push button \'up\' (gait up)"', 'connects = " "',
+     r"buttons\.up \(pin H15\): 'connects' must say"),
+    ('up   = { pin = "H15",', 'up   = { pin = "H15", colour = "red",',
+     r"buttons\.up: unknown field\(s\) colour"),
+    ('up   = { pin = "H15",', 'up   = { pin = "H15", drive = 7,', r"drive 7 is not one of"),
+    ('up   = { pin = "H15",', 'up   = { pin = "H15", pulltype = "UP",',
+     r"pulltype 'UP' is not one of"),
+    ('clk48 = { pin = "P15"', 'clk48 = { pin = "P16"', r"clock\.clk48: pin P16 is not P15"),
+    ('  { pin = "H14", iostandard = "LVCMOS33", connects = "PLACEHOLDER: base board gait '
+     'LED, bit 1" },\n', "", r"leds\.gait \(the gait LEDs\) must be a list of 2 pins, not 1"),
+    ("[servos]", "[servo]", r"unknown section \[servo\]"),
+])
+def test_malformed_entries_are_errors(old, new, match):
+    with pytest.raises(ValueError, match=match):
+        parse_text(board_text(old, new))
+
+
+def test_bad_file_fails_before_any_tool(tmp_path):
+    bad = tmp_path / "board.toml"
+    bad.write_text(board_text('down = { pin = "J13"', 'down = { pin = "H15"'))
+    with pytest.raises(ValueError, match="H15 is used twice"):
+        NeuroPodPlatform(bad)
+    bad.write_text("[clock\n")
+    with pytest.raises(ValueError, match="not valid TOML"):
+        load_board(bad)
+    with pytest.raises(ValueError, match="No such file"):
+        load_board(tmp_path / "missing.toml")
+
+
+def test_optional_attributes_reach_the_resources():
+    text = board_text('up   = { pin = "H15", iostandard = "LVCMOS33",',
+                      'up   = { pin = "H15", iostandard = "LVCMOS33", invert = true, '
+                      'pulltype = "PULLUP",')
+    board = parse_text(text)
+    res = {(r.name, r.number): r for r in board.resources()}
+    up = res["button_up", 0]
+    assert up.ios[0].invert is True
+    assert dict(up.attrs) == {"IOSTANDARD": "LVCMOS33", "PULLTYPE": "PULLUP"}
+
+
+@pytest.fixture(scope="module")
+def build_tree(tmp_path_factory):
+    out = tmp_path_factory.mktemp("plan")
+    platform = NeuroPodPlatform()
+    plan = platform.build(NeuroPodBoard(), name="top", do_build=False)
+    plan.extract(out)
+    return out, platform
+
+
+def xdc_properties(xdc):
+    props = {}
+    for m in re.finditer(r'set_property (\S+) (\S+) \[get_ports "([^"]+)"\]', xdc):
+        props.setdefault(m.group(3), {})[m.group(1)] = m.group(2)
+    return props
+
+
+def test_generated_constraints(build_tree):
+    out, platform = build_tree
+    assert {"top.v", "top.xdc", "build_top.sh"} <= {p.name for p in out.iterdir()}
+    ports = top_ports((out / "top.v").read_text())
+    props = xdc_properties((out / "top.xdc").read_text())
+    # Every port: a LOC and an IOSTANDARD (Amaranth's Xray template writes the LOC only
+    # for pins with an attribute); the clock on P15; the pins of the board file.
+    assert sorted(props) == sorted(ports)
+    assert all(set(p) == {"LOC", "IOSTANDARD"} for p in props.values())
+    assert props["clk48_0__io"] == {"LOC": "P15", "IOSTANDARD": "LVCMOS33"}
+    assert sorted(p["LOC"] for p in props.values()) == \
+        sorted(p.pin for p in platform.board.pins())
+    assert props["servo_11__io"]["LOC"] == platform.board.group("servos", "pwm")[11].pin
+    assert props["spinn_rx_ack_0__io"]["LOC"] == \
+        platform.board.group("spinnaker_link", "rx_ack")[0].pin
+    # The status port is for a debugger: no pins.
+    assert not any("status" in p and "led" not in p for p in ports)
+    assert len(ports) == 35
+    placed, problems = check_constraints(out)
+    assert problems == []
+    assert placed["clk48_0__io"]["LOC"] == "P15"
+
+
+def test_constraint_check_catches_a_missing_loc_and_a_moved_clock(build_tree, tmp_path):
+    out, _ = build_tree
+    (tmp_path / "top.v").write_text((out / "top.v").read_text())
+    xdc = (out / "top.xdc").read_text()
+    xdc = re.sub(r'.*set_property LOC \S+ \[get_ports "servo_3__io"\]\n', "", xdc)
+    xdc = xdc.replace('LOC P15 [get_ports "clk48_0__io"]', 'LOC P14 [get_ports "clk48_0__io"]')
+    (tmp_path / "top.xdc").write_text(xdc)
+    _, problems = check_constraints(tmp_path)
+    assert "port servo_3__io has no LOC in top.xdc" in problems
+    assert "the clock port clk48_0__io is on P14, not P15" in problems
+
+
+def test_constraint_check_reads_tcl_escaped_names(tmp_path):
+    (tmp_path / "top.v").write_text(
+        "module top(clk48_0__io, d);\n  input clk48_0__io;\n  output [1:0] d;\nendmodule\n")
+    (tmp_path / "top.xdc").write_text(
+        'set_property IOSTANDARD LVCMOS33 [get_ports "clk48_0__io"]\n'
+        'set_property LOC P15 [get_ports "clk48_0__io"]\n'
+        'set_property IOSTANDARD LVCMOS33 [get_ports "d\\[0]"]\n'
+        'set_property LOC A1 [get_ports "d\\[0]"]\n'
+        'set_property IOSTANDARD LVCMOS33 [get_ports {d[1]}]\n'
+        'set_property LOC A1 [get_ports {d[1]}]\n')
+    placed, problems = check_constraints(tmp_path)
+    assert placed["d[0]"] == {"IOSTANDARD": "LVCMOS33", "LOC": "A1"}
+    assert problems == ["ball A1 is given to d[0], d[1]"]
+
+
+def test_pins_against_a_database(tmp_path):
+    board = load_board()
+    part = tmp_path / "artix7" / "xc7a75tcsg324-2"
+    part.mkdir(parents=True)
+    assert check_pins_against_db(board, tmp_path) is None       # no package_pins.csv
+    rows = ["pin,bank,site,tile,pin_function"]
+    for p in board.pins():
+        if p.pin != "H15":                                       # H15 "not an I/O" here
+            rows.append(f"{p.pin},{'15' if p.pin == 'J13' else '14'},IOB_X0Y0,T,IO")
+    (part / "package_pins.csv").write_text("\n".join(rows) + "\n")
+    assert check_pins_against_db(board, tmp_path) == [
+        "buttons.up: ball H15 is not a user I/O of xc7a75tcsg324-2 "
+        f"({part / 'package_pins.csv'})"]
+    mixed = parse_text(board_text('{ pin = "J14", iostandard = "LVCMOS33"',
+                                  '{ pin = "J14", iostandard = "LVCMOS18"'))
+    problems = check_pins_against_db(mixed, tmp_path)
+    assert any(p.startswith("bank 14 needs one VCCO") and "leds.gait[0] (J14)" in p
+               for p in problems)
+
+
+def test_board_clock_must_match_config():
+    from npod.hdl.top import Config
+    with pytest.raises(ValueError, match="Config.clk_hz is 50000000.0 Hz, but the board's "
+                                         "clock is 48000000.0 Hz"):
+        NeuroPodBoard(Config(clk_hz=50e6))
