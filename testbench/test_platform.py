@@ -5,28 +5,41 @@ tool runs, and ``platform.build(..., do_build=False)`` writes the XDC that nextp
 reads.
 """
 
+import json
 import re
-import tomllib
 
 import pytest
 
 from npod.hdl.bitstream import check_constraints, top_ports
-from npod.hdl.platform import (BOARD_FILE, CLOCK_PIN, CSG324_BALLS, NeuroPodBoard,
+from npod.hdl.platform import (CLOCK_PIN, CSG324_BALLS, GROUPS, NeuroPodBoard,
                                NeuroPodPlatform, check_pins_against_db, load_board,
                                parse_board)
 from npod.hdl.servo import N_SERVOS
 
-TEXT = BOARD_FILE.read_text()
+# A board of the tests' own, so that editing constraints/neuropod_board.toml (as a user
+# must) never breaks a test: 35 distinct balls, in file order.
+TEST_PINS = ("P15 H15 J13 J14 H14 H17 G14 G17 G16 G18 H16 U9 V9 U8 V7 U7 V6 U6 V5 "
+             "T8 V4 R8 T5 R7 T4 T6 U4 R6 U3 R5 V1 A13 A11 F16 F15").split()
 
 
-def board_text(old, new, count=1):
-    """The shipped board file with one pin entry changed."""
-    assert TEXT.count(old) >= count, old
-    return TEXT.replace(old, new, count)
+def sample_board():
+    """The board file as tomllib reads it: {section: {key: entry or [entries]}}."""
+    pins = iter(TEST_PINS)
+
+    def entry(what):
+        return {"pin": next(pins), "iostandard": "LVCMOS33", "connects": what}
+    data = {}
+    for (section, key), (count, _, what) in GROUPS.items():
+        data.setdefault(section, {})[key] = \
+            entry(what) if count is None else [entry(f"{what} {i}") for i in range(count)]
+    return data
 
 
-def parse_text(text):
-    return parse_board(tomllib.loads(text), source="test.toml")
+def parse_with(change):
+    """Parse the test board after ``change(data)`` has edited it."""
+    data = sample_board()
+    change(data)
+    return parse_board(data, source="test.toml")
 
 
 def test_csg324_grid():
@@ -46,65 +59,108 @@ def test_shipped_board_file():
     assert all(p.iostandard and p.connects for p in pins)
 
 
+def test_test_board_is_valid():
+    board = parse_with(lambda d: None)
+    assert [p.pin for p in board.pins()] == TEST_PINS
+
+
 @pytest.mark.parametrize("bad", ["W3", "I5", "A19", "P0", "Z99", "15P", ""])
 def test_pin_not_on_the_package_is_an_error(bad):
-    text = board_text('up   = { pin = "H15"', f'up   = {{ pin = "{bad}"')
+    def change(d):
+        d["buttons"]["up"]["pin"] = bad
     with pytest.raises(ValueError) as info:
-        parse_text(text)
-    message = str(info.value)
-    assert f"buttons.up: pin '{bad}' is not a ball of the csg324 package" in message
+        parse_with(change)
+    assert f"buttons.up: pin '{bad}' is not a ball of the csg324 package" in str(info.value)
 
 
 def test_duplicated_pin_is_an_error():
-    text = board_text('down = { pin = "J13"', 'down = { pin = "H15"')
+    def change(d):
+        d["buttons"]["down"]["pin"] = "H15"           # the up button's
     with pytest.raises(ValueError, match=r"pin H15 is used twice: by buttons\.up and by "
                                          r"buttons\.down"):
-        parse_text(text)
+        parse_with(change)
 
 
 def test_duplicate_across_groups_names_both():
-    text = board_text('{ pin = "V5",  iostandard', '{ pin = "T8",  iostandard')
+    def change(d):
+        d["servos"]["pwm"][11]["pin"] = "T8"          # tx_data[0]'s
     with pytest.raises(ValueError, match=r"pin T8 is used twice: by servos\.pwm\[11\] and "
                                          r"by spinnaker_link\.tx_data\[0\]"):
-        parse_text(text)
+        parse_with(change)
+
+
+def test_lower_case_pin_is_accepted():
+    def change(d):
+        d["buttons"]["up"]["pin"] = "h15"
+    assert parse_with(change).group("buttons", "up")[0].pin == "H15"
 
 
 def test_every_problem_is_listed():
-    text = board_text('down = { pin = "J13"', 'down = { pin = "X1"')
-    text = text.replace('{ pin = "J14", iostandard = "LVCMOS33"',
-                        '{ pin = "J14", iostandard = "LVCMOS99"')
+    def change(d):
+        d["buttons"]["down"]["pin"] = "X1"
+        d["leds"]["gait"][0]["iostandard"] = "LVCMOS99"
     with pytest.raises(ValueError) as info:
-        parse_text(text)
+        parse_with(change)
     assert "buttons.down: pin 'X1'" in str(info.value)
     assert "leds.gait[0] (pin J14): iostandard 'LVCMOS99'" in str(info.value)
 
 
-@pytest.mark.parametrize("old, new, match", [
-    ('up   = { pin = "H15", iostandard = "LVCMOS33", ', 'up   = { pin = "H15", ',
-     r"buttons\.up: missing iostandard"),
-    (', connects = "PLACEHOLDER: base board push button \'up\' (gait up)"', "",
-     r"buttons\.up: missing connects"),
-    ('connects = "PLACEHOLDER: base board push button \'up\' (gait up)"', 'connects = " "',
-     r"buttons\.up \(pin H15\): 'connects' must say"),
-    ('up   = { pin = "H15",', 'up   = { pin = "H15", colour = "red",',
-     r"buttons\.up: unknown field\(s\) colour"),
-    ('up   = { pin = "H15",', 'up   = { pin = "H15", drive = 7,', r"drive 7 is not one of"),
-    ('up   = { pin = "H15",', 'up   = { pin = "H15", pulltype = "UP",',
-     r"pulltype 'UP' is not one of"),
-    ('clk48 = { pin = "P15"', 'clk48 = { pin = "P16"', r"clock\.clk48: pin P16 is not P15"),
-    ('  { pin = "H14", iostandard = "LVCMOS33", connects = "PLACEHOLDER: base board gait '
-     'LED, bit 1" },\n', "", r"leds\.gait \(the gait LEDs\) must be a list of 2 pins, not 1"),
-    ("[servos]", "[servo]", r"unknown section \[servo\]"),
+def _set(path, value):
+    def change(d):
+        *where, last = path
+        for step in where:
+            d = d[step]
+        if value is KeyError:
+            del d[last]
+        else:
+            d[last] = value
+    return change
+
+
+@pytest.mark.parametrize("change, match", [
+    (_set(("buttons", "up", "iostandard"), KeyError), r"buttons\.up: missing iostandard"),
+    (_set(("buttons", "up", "connects"), KeyError), r"buttons\.up: missing connects"),
+    (_set(("buttons", "up", "connects"), " "), r"buttons\.up \(pin H15\): 'connects' must say"),
+    (_set(("buttons", "up", "colour"), "red"), r"buttons\.up: unknown field\(s\) colour"),
+    (_set(("buttons", "up", "drive"), 7), r"drive 7 is not one of"),
+    (_set(("buttons", "up", "pulltype"), "UP"), r"pulltype 'UP' is not one of"),
+    (_set(("buttons", "up", "invert"), "yes"), r"invert must be true or false"),
+    (_set(("clock", "clk48", "pin"), "P16"), r"clock\.clk48: pin P16 is not P15"),
+    (lambda d: d["leds"]["gait"].pop(), r"leds\.gait \(the gait LEDs\) must be a list of 2 "
+                                        r"pins, not 1"),
+    (_set(("buttons", "down"), KeyError), r"buttons\.down \(the 'down' gait button\) is "
+                                          r"missing"),
+    (_set(("servo",), {}), r"unknown section \[servo\]"),
+    (_set(("leds", "power"), []), r"\[leds\]: unknown key 'power'"),
 ])
-def test_malformed_entries_are_errors(old, new, match):
+def test_malformed_entries_are_errors(change, match):
     with pytest.raises(ValueError, match=match):
-        parse_text(board_text(old, new))
+        parse_with(change)
+
+
+def toml_text(data):
+    """The test board written as a board file (inline tables, as the shipped one)."""
+    def table(e):
+        return "{ " + ", ".join(f"{k} = {json.dumps(v)}" for k, v in e.items()) + " }"
+    lines = []
+    for section, keys in data.items():
+        lines.append(f"[{section}]")
+        for key, value in keys.items():
+            if isinstance(value, list):
+                lines.append(f"{key} = [\n" + "".join(f"  {table(e)},\n" for e in value) + "]")
+            else:
+                lines.append(f"{key} = {table(value)}")
+    return "\n".join(lines) + "\n"
 
 
 def test_bad_file_fails_before_any_tool(tmp_path):
     bad = tmp_path / "board.toml"
-    bad.write_text(board_text('down = { pin = "J13"', 'down = { pin = "H15"'))
-    with pytest.raises(ValueError, match="H15 is used twice"):
+    data = sample_board()
+    bad.write_text(toml_text(data))
+    assert [p.pin for p in load_board(bad).pins()] == TEST_PINS
+    data["buttons"]["down"]["pin"] = "H15"
+    bad.write_text(toml_text(data))
+    with pytest.raises(ValueError, match="pin H15 is used twice"):
         NeuroPodPlatform(bad)
     bad.write_text("[clock\n")
     with pytest.raises(ValueError, match="not valid TOML"):
@@ -114,14 +170,13 @@ def test_bad_file_fails_before_any_tool(tmp_path):
 
 
 def test_optional_attributes_reach_the_resources():
-    text = board_text('up   = { pin = "H15", iostandard = "LVCMOS33",',
-                      'up   = { pin = "H15", iostandard = "LVCMOS33", invert = true, '
-                      'pulltype = "PULLUP",')
-    board = parse_text(text)
-    res = {(r.name, r.number): r for r in board.resources()}
+    def change(d):
+        d["buttons"]["up"].update(invert=True, pulltype="PULLUP")
+    res = {(r.name, r.number): r for r in parse_with(change).resources()}
     up = res["button_up", 0]
     assert up.ios[0].invert is True
     assert dict(up.attrs) == {"IOSTANDARD": "LVCMOS33", "PULLTYPE": "PULLUP"}
+    assert res["servo", 11].ios[0].names == ["V5"]
 
 
 @pytest.fixture(scope="module")
@@ -149,7 +204,8 @@ def test_generated_constraints(build_tree):
     # for pins with an attribute); the clock on P15; the pins of the board file.
     assert sorted(props) == sorted(ports)
     assert all(set(p) == {"LOC", "IOSTANDARD"} for p in props.values())
-    assert props["clk48_0__io"] == {"LOC": "P15", "IOSTANDARD": "LVCMOS33"}
+    clock = platform.board.group("clock", "clk48")[0]
+    assert props["clk48_0__io"] == {"LOC": "P15", "IOSTANDARD": clock.iostandard}
     assert sorted(p["LOC"] for p in props.values()) == \
         sorted(p.pin for p in platform.board.pins())
     assert props["servo_11__io"]["LOC"] == platform.board.group("servos", "pwm")[11].pin
@@ -191,7 +247,7 @@ def test_constraint_check_reads_tcl_escaped_names(tmp_path):
 
 
 def test_pins_against_a_database(tmp_path):
-    board = load_board()
+    board = parse_with(lambda d: None)
     part = tmp_path / "artix7" / "xc7a75tcsg324-2"
     part.mkdir(parents=True)
     assert check_pins_against_db(board, tmp_path) is None       # no package_pins.csv
@@ -203,8 +259,7 @@ def test_pins_against_a_database(tmp_path):
     assert check_pins_against_db(board, tmp_path) == [
         "buttons.up: ball H15 is not a user I/O of xc7a75tcsg324-2 "
         f"({part / 'package_pins.csv'})"]
-    mixed = parse_text(board_text('{ pin = "J14", iostandard = "LVCMOS33"',
-                                  '{ pin = "J14", iostandard = "LVCMOS18"'))
+    mixed = parse_with(_set(("leds", "gait", 0, "iostandard"), "LVCMOS18"))
     problems = check_pins_against_db(mixed, tmp_path)
     assert any(p.startswith("bank 14 needs one VCCO") and "leds.gait[0] (J14)" in p
                for p in problems)
