@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 JOBS   ?= 2
 export PYTHONPATH := $(CURDIR)
 
-.PHONY: all venv test lint report sim snn bench clean help
+.PHONY: all venv test lint report sim snn bench bitstream program baseline regress clean help
 all: test
 
 help:
@@ -17,6 +17,10 @@ help:
 	@echo "make report  - build/report/{latency.json,resources.json,modules.md}"
 	@echo "make snn     - build/snn/: spikes, summary and rasters of the spiking CPG"
 	@echo "make bench   - build/bench/: speed of the SNN and of the co-simulation"
+	@echo "make bitstream - constraints, synthesis and checks; top.bit when openXC7 is installed"
+	@echo "make program CABLE=... - load top.bit with openFPGALoader"
+	@echo "make regress - make report, then compare with baseline.json (fails on a regression)"
+	@echo "make baseline - rewrite baseline.json from the current report"
 	@echo "make clean   - remove build/ (keeps .venv)"
 
 $(STAMP): requirements.txt
@@ -44,6 +48,18 @@ snn: $(STAMP)
 bench: $(STAMP)
 	$(VPY) -m npod.snn.bench
 	$(VPY) -m npod.sim.bench
+
+bitstream: $(STAMP)
+	$(VPY) -m npod.hdl.bitstream
+
+program: $(STAMP)
+	$(VPY) -m npod.hdl.bitstream program $(if $(CABLE),--cable $(CABLE))
+
+baseline: report
+	$(VPY) -m npod.hdl.baseline write
+
+regress: report
+	$(VPY) -m npod.hdl.baseline check
 
 clean:
 	rm -rf build .pytest_cache

@@ -11,6 +11,7 @@ import subprocess
 import sys
 
 from npod.hdl.blocks import BLOCKS, PAPER
+from npod.hdl.fullreport import report_full_top
 from npod.hdl.synth import synthesise_all
 
 from .harness import BUILD, ROOT
@@ -86,7 +87,8 @@ def main(argv=None):
     md = modules_md(latency, resources)
     (REPORT / "modules.md").write_text(md)
     print(md)
-    print(f"wrote {REPORT}/latency.json, resources.json, modules.md")
+    print(report_full_top(REPORT))
+    print(f"wrote {REPORT}/latency.json, resources.json, modules.md, fulltop.json, blocks.png")
 
 
 if __name__ == "__main__":
