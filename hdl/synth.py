@@ -62,17 +62,19 @@ def synthesise(component, name, out_dir, extra=""):
     src.write_text(verilog.convert(component, name=name, emit_src=False))
     stat = out_dir / f"{name}.stat.json"
     script = out_dir / f"{name}.ys"
+    # Names relative to out_dir, where Yosys runs: YoWASP's sandbox does not see every
+    # absolute path (it has its own /tmp, for one).
     script.write_text(
-        f"read_verilog -sv {src}\n"
+        f"read_verilog -sv {src.name}\n"
         # Amaranth's debug names with brackets ("command[0]") trip an assertion in
         # ABC9's reintegration in Yosys 0.70: hide them (they are only names).
         "rename -hide w:*[*]\n"
         f"synth_xilinx -family xc7 -top {name} -flatten\n"
         f"{extra}"
-        f"tee -q -o {stat} stat -json\n")
+        f"tee -q -o {stat.name} stat -json\n")
     log = out_dir / f"{name}.log"
-    result = subprocess.run([yosys_command(), "-q", "-l", str(log), "-s", str(script)],
-                            capture_output=True, text=True)
+    result = subprocess.run([yosys_command(), "-q", "-l", log.name, "-s", script.name],
+                            cwd=out_dir, capture_output=True, text=True)
     if result.returncode != 0 or not stat.exists():
         raise RuntimeError(f"yosys failed on {name} (log: {log}):\n{result.stderr[-2000:]}")
     return count(json.loads(stat.read_text()))
