@@ -63,6 +63,12 @@ def modules_md(latency, resources):
     lines += ["", "Bold: above the goal (see the README for why).", "", "## Delay definitions", ""]
     for key, lat in latency.items():
         lines.append(f"- **{key}**: {lat['definition']}.")
+        if "tx_cycles" in lat:
+            lines.append(f"  Out {lat['tx_cycles']} cycles, in {lat['rx_cycles']} cycles.")
+        if lat.get("throughput"):
+            t = lat["throughput"]
+            lines.append(f"  Throughput ({t['setup']}): {t['packets_per_s']} packets/s, "
+                         f"{t['symbols_per_s']} symbols/s at {t['clk_hz'] / 1e6:g} MHz.")
     return "\n".join(lines) + "\n"
 
 
@@ -80,9 +86,9 @@ def main(argv=None):
                      "paper_luts": PAPER[k]["luts"], "paper_regs": PAPER[k]["regs"],
                      "carry4": synth[k]["carry4"]} for k in keys}
     REPORT.mkdir(parents=True, exist_ok=True)
+    # Every field the test measured: the link adds both directions and its throughput.
     (REPORT / "latency.json").write_text(json.dumps(
-        {k: {f: latency[k][f] for f in ("cycles", "paper_cycles", "definition")} for k in keys},
-        indent=2) + "\n")
+        {k: latency[k] for k in keys}, indent=2) + "\n")
     (REPORT / "resources.json").write_text(json.dumps(resources, indent=2) + "\n")
     md = modules_md(latency, resources)
     (REPORT / "modules.md").write_text(md)
