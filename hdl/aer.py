@@ -22,13 +22,27 @@ Bus = wiring.Signature({
 })
 
 
-def _synchronised(m, name, i, synchronise):
-    """``i`` through a 2-flop synchroniser (or as is, for a same-clock on-chip hop)."""
+def _synchronised(m, name, i, synchronise, flushed=True):
+    """``i`` through a 2-flop synchroniser (or as is, for a same-clock on-chip hop), and
+    a flag that is high once the synchroniser can be trusted after a reset.
+
+    The synchroniser is not reset (it carries the far end's state), so for its depth
+    after a reset it can still show an ACK from before the reset: a far end that acked
+    and released a request the reset withdrew would then look idle, and an ACK still in
+    the pipeline would be taken for the next request's. (The formal proof in
+    testbench/test_formal.py found this.) Waiting out the pipeline after a reset fixes it
+    and costs nothing at other times.
+    """
     if not synchronise:
-        return i
+        return i, C(1)
     o = Signal(init=1, name=f"{name}_s")
     m.submodules[f"{name}_sync"] = cdc.FFSynchronizer(i, o, init=1)
-    return o
+    if not flushed:
+        return o, C(1)
+    flush = Signal(range(3), init=2, name=f"{name}_flush")
+    with m.If(flush != 0):
+        m.d.sync += flush.eq(flush - 1)
+    return o, flush == 0
 
 
 class Sender(wiring.Component):
@@ -77,7 +91,7 @@ class Sender(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        ack = _synchronised(m, "ack", self.aer.ack_n, self.synchronise)   # active low
+        ack, trusted = _synchronised(m, "ack", self.aer.ack_n, self.synchronise)
 
         pending = Signal()                         # a gait change not yet sent
         sent = Signal(2)                           # the gait on the bus
@@ -91,7 +105,7 @@ class Sender(wiring.Component):
             m.d.sync += pending.eq(1)
         with m.If(self.aer.req_n & ~release):
             # Idle: start when there is something to send and the far end is idle.
-            with m.If((self.new_mode | pending) & ack):
+            with m.If((self.new_mode | pending) & ack & trusted):
                 m.d.sync += [sent.eq(self.gait), self.aer.req_n.eq(0), pending.eq(0)]
         with m.Elif(~self.aer.req_n):
             with m.If(~ack):                       # acknowledged: withdraw the request
@@ -134,7 +148,8 @@ class Receiver(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        req = _synchronised(m, "req", self.aer.req_n, self.synchronise)   # active low
+        # A stale REQ after a reset only repeats an event (see the class): no flush.
+        req, _ = _synchronised(m, "req", self.aer.req_n, self.synchronise, flushed=False)
         m.d.comb += [
             self.events.payload.eq(self.aer.data),
             self.events.valid.eq(~req & self.aer.ack_n),
@@ -172,9 +187,9 @@ class EventSender(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        ack = _synchronised(m, "ack", self.aer.ack_n, self.synchronise)   # active low
+        ack, trusted = _synchronised(m, "ack", self.aer.ack_n, self.synchronise)
         release = Signal()
-        m.d.comb += self.events.ready.eq(self.aer.req_n & ~release & ack)
+        m.d.comb += self.events.ready.eq(self.aer.req_n & ~release & ack & trusted)
         with m.If(self.events.valid & self.events.ready):
             m.d.sync += [self.aer.data.eq(self.events.payload), self.aer.req_n.eq(0)]
         with m.If(~self.aer.req_n & ~ack):
