@@ -43,6 +43,14 @@ def packet_parity(key, payload=None):
     return header | (0 if ones % 2 else 1)
 
 
+def _timeout_cycles(clk_hz, timeout_s):
+    """A timeout in clock cycles (at least 2); both arguments must be positive."""
+    if clk_hz <= 0 or timeout_s <= 0:
+        raise ValueError(f"clock and timeout must be positive, not {clk_hz!r} Hz and "
+                         f"{timeout_s!r} s")
+    return max(2, round(clk_hz * timeout_s))
+
+
 def _saturating_inc(m, counter, when):
     with m.If(when & (counter != (1 << len(counter)) - 1)):
         m.d.sync += counter.eq(counter + 1)
@@ -78,10 +86,7 @@ class Transmitter(wiring.Component):
     """
 
     def __init__(self, clk_hz=48e6, timeout_s=100e-6):
-        if clk_hz <= 0 or timeout_s <= 0:
-            raise ValueError(f"clock and timeout must be positive, not {clk_hz!r} Hz and "
-                             f"{timeout_s!r} s")
-        self.timeout_cycles = max(2, round(clk_hz * timeout_s))
+        self.timeout_cycles = _timeout_cycles(clk_hz, timeout_s)
         super().__init__({
             "packets": In(stream.Signature(PacketLayout)),
             "link": Out(Link),
@@ -201,10 +206,7 @@ class Receiver(wiring.Component):
     """
 
     def __init__(self, clk_hz=48e6, timeout_s=10e-6):
-        if clk_hz <= 0 or timeout_s <= 0:
-            raise ValueError(f"clock and timeout must be positive, not {clk_hz!r} Hz and "
-                             f"{timeout_s!r} s")
-        self.timeout_cycles = max(2, round(clk_hz * timeout_s))
+        self.timeout_cycles = _timeout_cycles(clk_hz, timeout_s)
         super().__init__({
             "link": In(Link),
             "packets": Out(stream.Signature(PacketLayout)),

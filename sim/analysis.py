@@ -13,7 +13,6 @@ From ``raw.json`` (written by :mod:`npod.sim.cosim`):
 
 import numpy as np
 
-from npod.hdl.calibration import CALIBRATION
 from npod.hdl.servo import Action, PWMBlock
 from npod.snn.gaits import analyse, fw_events, pattern, settle_ticks
 

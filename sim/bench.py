@@ -15,7 +15,7 @@ import json
 
 from npod.hdl.servo import PWMBlock
 from npod.hdl.top import Config
-from npod.testbench.harness import BUILD, ROOT
+from npod.testbench.harness import BUILD
 
 from .plain import PlainHarness
 from .run import run_cosim

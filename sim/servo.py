@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from npod.hdl.calibration import CALIBRATION, JOINT_ORDER, SERVO_MAX_US, SERVO_MIN_US
+from npod.hdl.calibration import CALIBRATION, SERVO_MAX_US, SERVO_MIN_US
 from npod.snn.balance import Geometry, support_margin
 
 __all__ = ["SG90", "ServoBank", "Legs", "LEGS", "us_to_deg"]

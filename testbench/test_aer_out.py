@@ -6,7 +6,7 @@ Configuration: 48 MHz clock, base address 0x40 (so the test sees the base is add
 import random
 
 import cocotb
-from cocotb.triggers import FallingEdge, ReadOnly, RisingEdge, Timer
+from cocotb.triggers import ReadOnly, RisingEdge, Timer
 
 from npod.hdl.aer import Sender
 from npod.testbench.aerbfm import AerSink

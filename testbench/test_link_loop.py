@@ -11,13 +11,13 @@ import cocotb
 from amaranth import Module
 from amaranth.lib import stream, wiring
 from amaranth.lib.wiring import In, Out
-from cocotb.triggers import ReadOnly, Timer
+from cocotb.triggers import Timer
 
 from npod.hdl.spinnlink import PacketLayout, Receiver, Transmitter
 from npod.testbench.harness import BUILD, Bench, config
 from npod.testbench.linkutil import PacketSink, to_stream
 from npod.testbench.spinnbfm import random_packet
-from npod.testbench.tbutil import now, reset, stream_send
+from npod.testbench.tbutil import reset, stream_send
 
 
 class LinkLoop(wiring.Component):

@@ -12,7 +12,7 @@ from cocotb.triggers import ReadOnly, RisingEdge, Timer
 from npod.hdl.servo import Action, PWMBlock
 from npod.testbench.harness import Bench, config, record_latency
 from npod.testbench.pwmbfm import PulseMonitor
-from npod.testbench.tbutil import edge_cycle, now, reset, settle, wait_cycles
+from npod.testbench.tbutil import now, reset, settle, wait_cycles
 
 PAPER_CYCLES = 91
 DEFINITION = ("action enable sampled (the clock edge at which it is high) to the channel's "

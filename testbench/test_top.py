@@ -11,12 +11,12 @@ import cocotb
 from amaranth import Module
 from amaranth.lib import data, wiring
 from amaranth.lib.wiring import In, Out
-from cocotb.triggers import ReadOnly, RisingEdge, Timer
+from cocotb.triggers import ReadOnly, Timer
 
 from npod.hdl.servo import Action
 from npod.hdl.spinnlink import Link
 from npod.hdl.top import Config, NeuroPod
-from npod.testbench.harness import Bench, config, record_latency
+from npod.testbench.harness import Bench, record_latency
 from npod.testbench.pwmbfm import PulseMonitor
 from npod.testbench.spinnbfm import LinkDriver, LinkMonitor, Packet
 from npod.testbench.tbutil import now, reset, settle
