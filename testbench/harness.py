@@ -163,9 +163,12 @@ class Bench:
         self.build_dir = final.with_name(f"{final.name}.tmp{os.getpid()}")
         try:
             self._build()
-            if final.exists():
-                shutil.rmtree(final, ignore_errors=True)
-            os.replace(self.build_dir, final)
+            # Another process may have finished the same design first and be running
+            # from it: keep that one, never delete a finished build.
+            if not (final / "built.stamp").exists():
+                if final.exists():
+                    shutil.rmtree(final, ignore_errors=True)      # a stale, unfinished one
+                os.replace(self.build_dir, final)
         except OSError:
             if not (final / "built.stamp").exists():
                 raise
