@@ -1,7 +1,7 @@
 """Static balance of the hexapod, tick by tick, from the servo commands (FW/BW events).
 
-Ref: docs/spec.md §7 (body 89 mm wide x 90 mm deep, coxa and femur joints only); docs/spec.md §3
-(each servo holds the last width it was told: FW, BW, or home after reset).
+Ref: docs/spec.md §7 (body 89 mm wide x 90 mm deep, coxa and femur joints only);
+docs/spec.md §3 (each servo holds the last width it was told: FW, BW, or home after reset).
 
 The paper gives the body but not the legs, so the leg geometry is ours (the README lists
 it): six hips on the body's long edges, front/middle/back, a foot ``reach`` mm out from

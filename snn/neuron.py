@@ -12,6 +12,13 @@ One tick ``t`` of length ``dt`` does, in this order:
 3. if ``V >= v_thresh``: ``V <- v_reset``, refractory for ``ceil(tau_refrac/dt)`` ticks,
    spike.
 
+This is the order of sPyNNaker's C code (``neuron_impl_standard.h``: the input of the
+tick is added to the synaptic state, the neuron is updated with it, the threshold is
+checked, then the input decays), and its refractory rule (``neuron_model_lif_impl.h``:
+the countdown is set to ``ceil(tau_refrac/dt)`` at a spike and a neuron integrates only
+when it is 0, so with 2 ms it is held for the two ticks after the spike); see the
+README, "sPyNNaker".
+
 :func:`reference_run` is that recipe written out literally for one neuron, in plain
 Python: the vectorised engine (:mod:`.network`) is tested against it.
 """
