@@ -84,7 +84,7 @@ spinnaker: $(STAMP)
 	$(VPY) -m npod.spinnaker
 
 bench: $(STAMP)
-	$(VPY) -m npod.snn.bench
+	$(VPY) -m npod.snn.benchmark
 	$(VPY) -m npod.sim.benchmark
 
 bitstream: $(STAMP)

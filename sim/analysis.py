@@ -17,7 +17,7 @@ import numpy as np
 
 from ..hdl.calibration import JOINT_ORDER
 from ..hdl.pwm import Action, frame_cycles, width_table
-from ..snn.gaits import analyse, fw_events, pattern, settle_ticks
+from ..snn.gaits import analyse, fw_events, pattern, settle_ticks, strict_gait
 from .kinematics import LEGS, Legs, ServoBank
 
 __all__ = ["analyse_run", "PAPER_SPEED_CM_S"]
@@ -137,13 +137,19 @@ def analyse_run(raw):
         period, _ = pattern(ph["gait"])
         stop = min(int(end_s // tick_s), end_tick)
         tail = 3 * period
-        rep = analyse(spikes, max(stop - tail, int(start_s // tick_s)), stop)
+        window = max(stop - tail, int(start_s // tick_s))
+        rep = analyse(spikes, window, stop)
+        # The strict checker: FW exactly the gait's pattern, nothing superposed, and
+        # every BW exactly one tick after its FW (snn.gaits.strict_gait).
+        strict = strict_gait(spikes, window, stop)
         in_phase = (times >= start_s) & (times < end_s)
         # Speed over the settled part: the last three cycles.
         settled = (times >= end_s - tail * tick_s) & (times < end_s)
         phases.append({
             "gait": ph["gait"], "start_s": round(start_s, 4), "end_s": round(end_s, 4),
-            "seen": rep.gait, "period_ticks": rep.period, "ok": rep.gait == ph["gait"],
+            "seen": rep.gait, "period_ticks": rep.period,
+            "strict": strict is not None and strict[0] == ph["gait"],
+            "ok": rep.gait == ph["gait"] and strict is not None and strict[0] == ph["gait"],
             "min_balance_margin_mm": round(float(margins[in_phase].min()), 2)
             if in_phase.any() else None,
             "speed_cm_s": round(float(speed[settled].mean()) / 10.0, 3)

@@ -10,7 +10,7 @@ al., IWANN 2017. See ``snn/README.md``.
 * :mod:`.transitions` -- switches, rapid gait changes, random sequences, margins.
 * :mod:`.balance` -- leg geometry, stance rule, static stability margin.
 * :mod:`.pynn_export` -- the same network on sPyNNaker, NEST and Brian2, or as a script.
-* ``python -m npod.snn`` (``make snn``), ``python -m npod.snn.bench`` (``make bench``),
+* ``python -m npod.snn`` (``make snn``), ``python -m npod.snn.benchmark`` (``make bench``),
   ``python -m npod.snn.sweep``.
 """
 

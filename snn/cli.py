@@ -22,6 +22,9 @@ import os
 import sys
 import time
 
+from .. import paths
+from ..cli import ArgumentParser
+
 from .balance import Geometry, track
 from .cpg import Design, run, run_cases
 from .gaits import GAITS, fw_events, settle_ticks, strict_gait
@@ -266,7 +269,7 @@ def _backends(text):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(
+    ap = ArgumentParser(
         prog="python -m npod.snn",
         description="Run the NeuroPod spiking CPG and write spikes, summary and rasters.")
     ap.add_argument("--out", default=os.path.join("build", "snn"),
@@ -276,11 +279,22 @@ def main(argv=None):
                          "sequences too: comma-separated, of nest, brian2; or none "
                          "(default: nest,brian2)")
     args = ap.parse_args(argv)
-    if os.path.exists(args.out) and not os.path.isdir(args.out):
-        ap.error(f"--out {args.out!r} exists and is not a directory")
-    paths, s = write(args.out, backends=args.backends)
-    for p in paths:
-        print("wrote", p)
+    try:
+        out = paths.check_output_dir(args.out)
+    except paths.OutputDirError as exc:
+        ap.error(str(exc))
+    # The folder is written whole or not at all: a failed or interrupted run leaves the
+    # last results as they were.
+    try:
+        with paths.staged_dir(out) as stage:
+            written, s = write(stage, backends=args.backends)
+    except (OSError, RuntimeError, ValueError) as exc:
+        line = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        print(f"python -m npod.snn: the run failed, {out} is as it was: {line}",
+              file=sys.stderr)
+        return 1
+    for p in written:
+        print("wrote", os.path.join(out, os.path.relpath(p, stage)))
     rapid, rnd = s["rapid_gait_changes"], s["random_sequences"]
     print(f"worst settle {s['worst_settle_ms']} ms over the switches (paper "
           f"{PAPER_SETTLE_MS} ms, goal {SETTLE_BOUND} ms); stability margin "

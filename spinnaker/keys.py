@@ -39,7 +39,7 @@ only its Debug mode's compression check notices.
 from collections import namedtuple
 
 __all__ = ["KeyBlock", "KeyTableError", "N_GAITS", "N_SERVOS", "N_ADDRESSES",
-           "BW_ON_BOARD", "GAIT", "OUTPUT", "address", "check", "fpga_config"]
+           "GAIT", "OUTPUT", "address", "check", "fpga_config"]
 
 FULL = 0xFFFF_FFFF
 
@@ -50,15 +50,6 @@ N_SERVOS = 12
 #: Output addresses: FW ``s`` is ``s``, BW ``s`` is ``12 + s`` (docs/spec.md §3).
 N_ADDRESSES = 2 * N_SERVOS
 
-#: Whether the network on the board makes the BW commands itself (an output
-#: population of 24 neurons, neuron ``a`` sending address ``a``).
-#:
-#: SWITCH ON (True) when the network's output population has 24 neurons (issue 11
-#: item 1, BW relays in the network). Until then the board's output population has
-#: the 12 FW neurons only and the FPGA receives no BW command from a real board; the
-#: key check then expects 12 keys (addresses 0..11) routed out of link 0, and 24
-#: once this is True.
-BW_ON_BOARD = False
 
 
 class KeyTableError(ValueError):

@@ -43,9 +43,9 @@ class NetworkError(ValueError):
 
 
 def n_board_outputs():
-    """Output neurons the board must send: 24 with BW relays in the network, 12 today
-    (see ``keys.BW_ON_BOARD``)."""
-    return keys.N_ADDRESSES if keys.BW_ON_BOARD else keys.N_SERVOS
+    """Output neurons the board sends: 24, neuron ``a`` sending address ``a`` (the
+    network makes its BW commands itself, docs/spec.md §3)."""
+    return keys.N_ADDRESSES
 
 
 def check_network(spec, n_outputs=None):
@@ -60,12 +60,9 @@ def check_network(spec, n_outputs=None):
         raise NetworkError(f"one spike source (the FPGA's gaits) expected, got {sources}")
     out = spec["output"]
     if pops.get(out) != n_outputs:
-        hint = ("; a network with its BW relays: set BW_ON_BOARD = True in "
-                "spinnaker/keys.py" if pops.get(out) == keys.N_ADDRESSES
-                and not keys.BW_ON_BOARD else "")
         raise NetworkError(
             f"the output population {out!r} has {pops.get(out)} neurons; the board sends "
-            f"{n_outputs} output addresses (keys.BW_ON_BOARD = {keys.BW_ON_BOARD}){hint}")
+            f"{n_outputs} output addresses")
     if n_outputs > keys.OUTPUT.n:
         raise NetworkError(f"{n_outputs} outputs do not fit the FPGA's {keys.OUTPUT}")
     for prj in spec["projections"]:
@@ -107,13 +104,7 @@ def generated_part(spec, n_outputs=None):
                f"    \"output_base\": 0x{cfg['rx_key_base']:08X}, "
                f"\"output_mask\": 0x{cfg['rx_key_mask']:08X},\n"
                "}\n\n")
-    if n_outputs == keys.N_ADDRESSES:
-        note = ("# Output neuron a sends address a: FW s = s, BW s = 12 + s (docs/spec.md §3).\n")
-    else:
-        note = ("# Output neuron s sends address s = servo s forward (FW). This network makes\n"
-                "# no BW commands on the board: the FPGA receives FW only until the network\n"
-                "# has its 24-neuron output population (BW relays; keys.BW_ON_BOARD).\n")
-    out.append(note)
+    out.append("# Output neuron a sends address a: FW s = s, BW s = 12 + s (docs/spec.md §3).\n")
     q = json.dumps
     out.append("NETWORK = {\n"
                f"    \"dt\": {float(spec['dt'])!r},  # ms per tick\n"

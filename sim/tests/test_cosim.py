@@ -41,6 +41,8 @@ def test_every_gait_and_every_switch_at_the_pins(fast):
     raw, summary, _ = fast
     assert [p["seen"] for p in summary["phases"]] == \
         ["walk", "trot", "run", "trot", "walk", "run", "walk"]
+    # ...and strictly: nothing superposed, every BW one tick after its FW, at the pins.
+    assert all(p["strict"] for p in summary["phases"]), summary["phases"]
     pairs = {(s["from"], s["to"]) for s in summary["switches"]}
     assert pairs == {("home", "walk"), ("walk", "trot"), ("trot", "run"), ("run", "trot"),
                      ("trot", "walk"), ("walk", "run"), ("run", "walk")}

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from npod.snn import bench, cli, sweep
+from npod.snn import benchmark, cli, sweep
 from npod.snn.gaits import GAITS
 
 
@@ -74,23 +74,25 @@ def test_bad_options(tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         cli.main(["--bogus"])
     assert e.value.code == 2
+    capsys.readouterr()
     f = tmp_path / "file"
     f.write_text("x")
     with pytest.raises(SystemExit):
         cli.main(["--out", str(f)])
-    assert "not a directory" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "is an existing file" in err and "\n" not in err.strip()
     with pytest.raises(SystemExit):
         cli.main(["--backends", "neuron"])
     assert "unknown backend 'neuron'" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         sweep.main(["--w-drive", "8,x"])
     with pytest.raises(SystemExit):
-        bench.main(["--simulators", "engine,neuron"])
+        benchmark.main(["--simulators", "engine,neuron"])
     assert "unknown simulator 'neuron'" in capsys.readouterr().err
 
 
 def test_bench_quick(tmp_path):
-    assert bench.main(["--quick", "--out", str(tmp_path)]) == 0
+    assert benchmark.main(["--quick", "--out", str(tmp_path)]) == 0
     data = json.loads((tmp_path / "snn.json").read_text())
     sbs = data["side_by_side"]
     assert set(sbs["table"]) == {"engine", "pyNN.nest", "pyNN.brian2"}

@@ -14,13 +14,11 @@ Debug mode. The checks then read the report folder here:
 * the key the FPGA sends for each gait reaches the selector's core and nothing else;
 * the weights sPyNNaker stores keep the network's margins (report: worst rounding).
 
-Configurations: today's network (12 outputs, FW only: ``keys.BW_ON_BOARD`` is off),
-and a stand-in for the 24-output network (today's plus 12 relay neurons, output
-neuron 12 + s copying neuron s one tick later) for the 24-address contract.
+The network is the project's (``snn.pynn_export.spec()``): 24 output neurons, neuron
+``a`` sending address ``a`` (FW ``s`` = ``s``, BW ``s`` = ``12 + s``).
 """
 
 import json
-import math
 import os
 import subprocess
 from pathlib import Path
@@ -42,35 +40,10 @@ SPVENV_PY = Path(__file__).resolve().parents[2] / ".venv-spinnaker" / "bin" / "p
 LINK0 = {3: (0, 0, 3), 5: (0, 0, 4)}
 
 
-def relay_stand_in():
-    """Today's network with 12 relay neurons added to the output population: neuron
-    12 + s fires one tick after neuron s (a pulse: 8 nA at delay 1, 8 e^-1/5 nA
-    inhibitory at delay 2), the BW address of servo s. A stand-in for the 24-output
-    network (issue 11 item 1), for this test only."""
-    sp = spec()
-    out = next(p for p in sp["populations"] if p["name"] == sp["output"])
-    out["size"] = 24
-    out["v_init"] = list(out["v_init"]) * 2
-    w = 8.0
-    sp["projections"].append({"pre": sp["output"], "post": sp["output"],
-                              "receptor": "excitatory",
-                              "connections": [[s, 12 + s, w, 1] for s in range(12)]})
-    sp["projections"].append({"pre": sp["output"], "post": sp["output"],
-                              "receptor": "inhibitory",
-                              "connections": [[s, 12 + s, w * math.exp(-1 / 5), 2]
-                                              for s in range(12)]})
-    return sp
-
-
-NETWORKS = {"today": (spec, 24 if keys.BW_ON_BOARD else 12),
-            "relays": (relay_stand_in, 24)}
-
-
-def map_on_virtual_board(tmp, network, version):
+def map_on_virtual_board(tmp, version):
     if not SPVENV_PY.exists():
         pytest.fail(f"no {SPVENV_PY}: run make spinnaker-venv (make test does)")
-    make_spec, n_out = NETWORKS[network]
-    sp = make_spec()
+    sp, n_out = spec(), keys.N_ADDRESSES
     path = script.write(tmp / "app", spec=sp, n_outputs=n_out)
     home = tmp / "home"
     home.mkdir()
@@ -90,12 +63,11 @@ def map_on_virtual_board(tmp, network, version):
     return sp, n_out, Run(find_run(tmp / "reports"))
 
 
-@pytest.mark.parametrize("network, version", [("today", 3), ("today", 5),
-                                              ("relays", 3), ("relays", 5)])
-def test_mapping(tmp_path, network, version):
+@pytest.mark.parametrize("version", [3, 5])
+def test_mapping(tmp_path, version):
     """One mapping per case (a few seconds each), then every check on its reports."""
-    sp, n_out, run = map_on_virtual_board(tmp_path, network, version)
-    mapped = {"network": network, "version": version, "spec": sp, "n_out": n_out,
+    sp, n_out, run = map_on_virtual_board(tmp_path, version)
+    mapped = { "version": version, "spec": sp, "n_out": n_out,
               "run": run}
     check_keys_out_of_link_0(mapped)
     check_gait_keys(mapped)
@@ -136,20 +108,22 @@ def check_keys_out_of_link_0(mapped):
 
 
 def check_gait_keys(mapped):
-    """Each gait key from the FPGA reaches the selector's core and nothing else."""
-    run, version = mapped["run"], mapped["version"]
+    """Each gait key from the FPGA reaches the cores of the populations the network's
+    input projects to (the selector's start and stop gates), and nothing else."""
+    run, version, sp = mapped["run"], mapped["version"], mapped["spec"]
     x, y, link = LINK0[version]
     cfg = Config()
-    selector = run.cores_of("selector")
+    targets = {p["post"] for p in sp["projections"] if p["pre"] == sp["input"]}
+    assert "selector" in targets
+    expected = set().union(*(run.cores_of(name) for name in targets))
     assert run.keyspace["app"]["input"] == (keys.GAIT.base, keys.GAIT.mask)
     for g in range(keys.N_GAITS):
         key = cfg.key_base | (cfg.gait_base + g)                   # what the FPGA sends
         assert keys.GAIT.index(key) == g                           # input atom g
         cores, exits, dropped = run.route(key, (x, y), from_link=link)
-        assert cores == set(selector) and not exits and not dropped, (g, cores, exits)
-    # The one-to-one input -> selector projection makes atom g selector neuron g.
-    prj = [p for p in mapped["spec"]["projections"] if p["pre"] == mapped["spec"]["input"]]
-    assert all(i == j for p in prj for i, j, _, _ in p["connections"])
+        assert cores == expected and not exits and not dropped, (g, cores, exits)
+    # (That atom g means gait g to the network is the snn tests' concern: the
+    # generated script carries spec()'s projections unchanged, test_keys.py.)
 
 
 def check_no_delay_extensions_and_compression_checked(mapped):
@@ -168,13 +142,13 @@ def check_fixed_point_weights(mapped):
             for receptor, s in zip(fixedpoint.RECEPTORS, core["shifts"]):
                 shifts[core["label"].split("(")[0], receptor] = s
     rep = fixedpoint.compare(sp, shifts)
-    rep.update({"network": mapped["network"], "version": mapped["version"],
+    rep.update({"version": mapped["version"],
                 "to_fpga": [f"0x{k:08X}" for k in mapped.get("to_fpga", [])]})
     out = paths.build_dir("spinnaker",
-                          f"mapping_{mapped['network']}_v{mapped['version']}.json")
+                          f"mapping_v{mapped['version']}.json")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(rep, indent=1) + "\n")
-    print(f"\n{mapped['network']} on SpiNN-{mapped['version']}: worst weight rounding "
+    print(f"\nSpiNN-{mapped['version']}: worst weight rounding "
           f"{rep['worst_rounding_nA']:.5f} nA ({rep['worst_rounding_relative']:.3%}, "
           f"{rep['worst_rounding_at']}); margins exact {rep['exact']['fire_mV']:.3f} / "
           f"{rep['exact']['quiet_mV']:.3f} mV, stored (nearest) "
@@ -185,11 +159,15 @@ def check_fixed_point_weights(mapped):
         q = rep[rounding]
         assert q["same_spikes"], rounding
         assert q["largest_ring_buffer_sum"] <= fixedpoint.U16, rounding
-        # Rounding may move a margin by far less than the margins themselves
-        # (several mV): allow 0.1 mV.
-        assert q["fire_mV"] > rep["exact"]["fire_mV"] - 0.1
-        assert q["quiet_mV"] > rep["exact"]["quiet_mV"] - 0.1
-    assert rep["exact"]["fire_mV"] > 5 and rep["exact"]["quiet_mV"] > 5
+        # Rounding may move a margin, by a small part of it: at most 5 % (the
+        # network's delta connections subtract large weights, so their rounding adds
+        # up; measured 2.6 % nearest, 3.7 % truncated, docs/spinnaker.md).
+        assert q["fire_mV"] > 0.95 * rep["exact"]["fire_mV"], rounding
+        assert q["quiet_mV"] > 0.95 * rep["exact"]["quiet_mV"], rounding
+    # The design's tightest spot is the stop gates, 5 mV either side of threshold by
+    # construction (snn/README.md); this stepper finds 5.0 mV: anything under 4 mV
+    # means the network on the board is not the one designed.
+    assert rep["exact"]["fire_mV"] > 4 and rep["exact"]["quiet_mV"] > 4
 
 
 def test_script_refuses_keys_the_fpga_would_drop(tmp_path):
@@ -214,7 +192,7 @@ def test_script_refuses_keys_the_fpga_would_drop(tmp_path):
                        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
     last = r.stderr.strip().splitlines()[-1]
     assert r.returncode == 3, (r.stdout + r.stderr)[-3000:]
-    n = keys.N_ADDRESSES if keys.BW_ON_BOARD else keys.N_SERVOS
+    n = keys.N_ADDRESSES
     assert f"sPyNNaker gave the {n} output neurons keys 0x" in last
     print("\n" + last)
     assert "0x00000000 | address" in last and "Traceback" not in r.stderr

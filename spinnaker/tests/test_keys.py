@@ -85,7 +85,7 @@ def test_script_carries_the_network_and_the_table(written):
         [(p["name"], p["size"], p["params"], p["v_init"]) for p in sp["populations"]]
     assert [(a, b, c, [list(r) for r in rows]) for a, b, c, rows in mod.PROJECTIONS] == \
         [(p["pre"], p["post"], p["receptor"], p["connections"]) for p in sp["projections"]]
-    assert mod.NETWORK["n_outputs"] == (24 if keys.BW_ON_BOARD else 12)
+    assert mod.NETWORK["n_outputs"] == keys.N_ADDRESSES == 24
     text = written.read_text()
     assert "time_scale_factor" in text and "run_forever" in text
     assert max(len(line) for line in text.splitlines()) < 120      # readable, not one line
@@ -110,13 +110,10 @@ def test_generator_refuses_a_network_the_link_cannot_carry():
     with pytest.raises(script.NetworkError, match="3 gait atoms"):
         script.generate(sp)
     sp = spec()
-    with pytest.raises(script.NetworkError, match="has 12 neurons"):
-        script.generate(sp, n_outputs=24)
-    if not keys.BW_ON_BOARD:
-        # A 24-output network while the switch is off says what to switch on.
-        from .test_board import relay_stand_in
-        with pytest.raises(script.NetworkError, match="set BW_ON_BOARD = True"):
-            script.generate(relay_stand_in())
+    out = next(p for p in sp["populations"] if p["name"] == sp["output"])
+    out["size"] = 12                                   # a network without its BW outputs
+    with pytest.raises(script.NetworkError, match="has 12 neurons; the board sends 24"):
+        script.generate(sp)
 
 
 def test_failed_write_keeps_the_old_files(tmp_path, monkeypatch):

@@ -1,4 +1,4 @@
-"""``python -m npod.snn.bench`` (``make bench``): how fast the engine runs, beside NEST
+"""``python -m npod.snn.benchmark`` (``make bench``): how fast the engine runs, beside NEST
 and Brian2.
 
 Writes ``build/bench/snn.json`` (``--out`` to change the folder) and prints:
@@ -40,6 +40,8 @@ import sys            # noqa: E402
 import time           # noqa: E402
 
 import numpy as np    # noqa: E402
+
+from ..cli import ArgumentParser  # noqa: E402
 
 __all__ = ["side_by_side", "child", "neuropod_realtime", "batched", "random_network",
            "scaling", "main", "SIDE_BY_SIDE"]
@@ -97,7 +99,7 @@ def child(backend, seconds, codegen=None):
 
 def _run_child(name, backend, codegen, seconds):
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cmd = [sys.executable, "-m", "npod.snn.bench", "--child", backend,
+    cmd = [sys.executable, "-m", "npod.snn.benchmark", "--child", backend,
            "--seconds", str(seconds)]
     if codegen:
         cmd += ["--codegen", codegen]
@@ -257,7 +259,7 @@ def _which(text):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m npod.snn.bench",
+    ap = ArgumentParser(prog="python -m npod.snn.benchmark",
                                  description="Benchmark the SNN engine; write snn.json.")
     ap.add_argument("--out", default=os.path.join("build", "bench"),
                     help="output directory (default: build/bench)")
