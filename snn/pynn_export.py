@@ -393,6 +393,79 @@ if __name__ == "__main__":
 '''
 
 
+def format_rows(rows, indent=8, width=96, bracket="()"):
+    """Connection rows ``(i, j, weight, delay)`` as Python source, as many per line as
+    fit in ``width``, each value exactly as it is (weights in full precision)."""
+    o, c = bracket
+    items = [f"{o}{i!r}, {j!r}, {w!r}, {d!r}{c}," for i, j, w, d in rows]
+    pad = " " * indent
+    lines, line = [], ""
+    for item in items:
+        if line and len(pad) + len(line) + 1 + len(item) > width:
+            lines.append(pad + line)
+            line = ""
+        line += (" " if line else "") + item
+    if line:
+        lines.append(pad + line)
+    return "\n".join(lines)
+
+
+def spec_source(sp, name="SPEC"):
+    """The network ``sp`` (:func:`spec`) as readable Python source assigning ``name``
+    (and the parameter sets it names): one population per line, each projection a table
+    of rows a person can edit. Executing the source gives ``name`` equal to ``sp``."""
+    q = json.dumps
+    sets = []
+    for pop in sp["populations"]:
+        if pop["params"] not in sets:
+            sets.append(pop["params"])
+    names = [f"NEURON_{chr(65 + k)}" for k in range(len(sets))]
+    out = []
+    for pname, params in zip(names, sets):
+        users = ", ".join(pop["name"] for pop in sp["populations"] if pop["params"] == params)
+        out.append(f"# IF_curr_exp parameters (PyNN units: nF, ms, mV, nA) of {users}.")
+        out.append(f"{pname} = {{")
+        out += [f"    {q(k)}: {x!r}," for k, x in params.items()]
+        out.append("}")
+    out.append("")
+    out += [f"{name} = {{",
+           f"    \"dt\": {sp['dt']!r},  # ms per tick",
+           f"    \"input\": {q(sp['input'])}, \"output\": {q(sp['output'])},",
+           f"    \"gaits\": {sp['gaits']!r},",
+           "    # Spike sources (the gait input: neuron g spikes for gait g).",
+           "    \"sources\": ["]
+    out += [f"        {s!r}," for s in sp["sources"]]
+    out += ["    ],",
+            "    # IF_curr_exp populations: the ticks a neuron is held after its spike, the",
+            "    # initial membrane potential (mV), the parameters (above).",
+            "    \"populations\": ["]
+    for pop in sp["populations"]:
+        vs = list(pop["v_init"])
+        v = f"[{vs[0]!r}] * {len(vs)}" if vs and len(set(vs)) == 1 else repr(vs)
+        rest = {k: x for k, x in pop.items()
+                if k not in ("name", "size", "params", "held_ticks", "v_init")}
+        out.append(f"        {{\"name\": {q(pop['name'])}, \"size\": {pop['size']!r}, "
+                   f"\"held_ticks\": {pop['held_ticks']!r}, \"v_init\": {v},")
+        for k, x in rest.items():
+            out.append(f"         {q(k)}: {x!r},")
+        out.append(f"         \"params\": {names[sets.index(pop['params'])]}}},")
+    n_syn = sum(len(prj["connections"]) for prj in sp["projections"])
+    out += ["    ],",
+            f"    # {len(sp['projections'])} projections, {n_syn} synapses; each row is",
+            "    # [i, j, weight nA, delay ticks], from neuron i of pre to neuron j of post.",
+            "    \"projections\": ["]
+    for prj in sp["projections"]:
+        rest = {k: x for k, x in prj.items()
+                if k not in ("pre", "post", "receptor", "connections")}
+        extra = "".join(f", {q(k)}: {x!r}" for k, x in rest.items())
+        out.append(f"        {{\"pre\": {q(prj['pre'])}, \"post\": {q(prj['post'])}, "
+                   f"\"receptor\": {q(prj['receptor'])}{extra}, \"connections\": [")
+        out.append(format_rows(prj["connections"], indent=12, bracket="[]"))
+        out.append("        ]},")
+    out += ["    ],", "}"]
+    return "\n".join(out)
+
+
 def write_script(path, design=Design(), schedule=((5, 0),), ticks=200):
     """Write a standalone PyNN script of the network to ``path``.
 
@@ -415,8 +488,13 @@ def write_script(path, design=Design(), schedule=((5, 0),), ticks=200):
         "",
         "import numpy as np",
         "",
-        "SPEC = json.loads(" + repr(json.dumps(spec(design))) + ")",
-        f"BACKENDS = {BACKENDS!r}",
+        "# The network: edit it here (the weights and delays of docs/spec.md §4's",
+        "# network as snn/README.md describes them).",
+        spec_source(spec(design)),
+        "# How each PyNN backend is driven (snn/README.md, \"One network, three simulators\").",
+        "BACKENDS = {",
+        *[f"    {k!r}: {v!r}," for k, v in BACKENDS.items()],
+        "}",
         f"EARLIEST_TICK = {EARLIEST_TICK!r}",
         f"SCHEDULE = {[list(x) for x in sched]!r}",
         f"TICKS = {int(ticks)!r}",

@@ -25,6 +25,7 @@ from pathlib import Path
 
 from ..cli import ArgumentParser
 from .. import paths
+from ..snn.pynn_export import format_rows
 from . import keys
 
 __all__ = ["generate", "check_network", "write", "main", "APP", "CFG"]
@@ -73,19 +74,6 @@ def check_network(spec, n_outputs=None):
             if w < 0 or int(d) != d or d < 1:
                 raise NetworkError(f"projection {prj['pre']}->{prj['post']}: bad row "
                                    f"{[i, j, w, d]} (weight >= 0, whole delay >= 1)")
-
-
-def _rows(rows, width=96):
-    """Rows of (i, j, w, d), as many per line as fit, weights in full precision."""
-    items = [f"({int(i)}, {int(j)}, {float(w)!r}, {int(d)})," for i, j, w, d in rows]
-    lines, line = [], "       "
-    for item in items:
-        if len(line) + 1 + len(item) > width and line.strip():
-            lines.append(line)
-            line = "       "
-        line += " " + item
-    lines.append(line)
-    return "\n".join(lines)
 
 
 def generated_part(spec, n_outputs=None):
@@ -138,7 +126,7 @@ def generated_part(spec, n_outputs=None):
     out.append("PROJECTIONS = [\n")
     for prj in spec["projections"]:
         out.append(f"    ({q(prj['pre'])}, {q(prj['post'])}, {q(prj['receptor'])}, [\n")
-        out.append(_rows(prj["connections"]) + "\n")
+        out.append(format_rows(prj["connections"]) + "\n")
         out.append("    ]),\n")
     out.append("]\n")
     out.append(END)
