@@ -29,7 +29,7 @@ from .balance import Geometry, track
 from .cpg import Design, run, run_cases
 from .gaits import GAITS, fw_events, settle_ticks, strict_gait
 from .pynn_export import BACKENDS, import_backend, run_pynn, write_script
-from .raster import raster
+from .raster import POPULATION_ORDER, network_raster, raster
 from .transitions import (SETTLE_BOUND, evaluate, gait_table, handover, random_cases,
                           rapid_cases, refresh_cases, spacing_table, threshold_margins,
                           transition_table)
@@ -122,6 +122,19 @@ def _random(design, backends, log, n=1000):
     return res
 
 
+def network_trains(schedule, ticks, design=Design()):
+    """Every population's spikes in one run, ``{population: [ticks of neuron i]}``: the
+    input's are the schedule's gait spikes (the last of a tick, as the network sees
+    them)."""
+    pops = tuple(n for n in POPULATION_ORDER if n != "input")
+    trains = run_cases([schedule], ticks, design, populations=pops)[0]
+    last = {}
+    for t, g in schedule:
+        last[int(t)] = g
+    trains["input"] = [[t for t, g in sorted(last.items()) if g == name] for name in GAITS]
+    return trains
+
+
 def collect(design=Design(), backends=("nest", "brian2"), log=print):
     """Everything ``make snn`` writes, as Python data: ``(spikes, summary)``."""
     dt = 1.0
@@ -132,7 +145,8 @@ def collect(design=Design(), backends=("nest", "brian2"), log=print):
                    "spikes": run(sched, GAIT_TICKS, design)}
     sw = run(SWITCH_SCHEDULE, SWITCH_TICKS, design)
     runs["switch"] = {"ticks": SWITCH_TICKS,
-                      "schedule": [list(x) for x in SWITCH_SCHEDULE], "spikes": sw}
+                      "schedule": [list(x) for x in SWITCH_SCHEDULE], "spikes": sw,
+                      "populations": network_trains(SWITCH_SCHEDULE, SWITCH_TICKS, design)}
 
     gaits = gait_table(design)
     table = transition_table(design)
@@ -237,6 +251,9 @@ def write(out_dir, design=Design(), backends=("nest", "brian2"), log=print):
     paths.append(raster(os.path.join(out_dir, "raster_switch.png"), sw["spikes"], sw["ticks"],
                         "walk -> trot -> run -> walk: output spikes, settle time shaded",
                         switches=sw["schedule"], settles=settles))
+    paths.append(network_raster(os.path.join(out_dir, "raster_network.png"), sw["populations"],
+                                sw["ticks"], "walk -> trot -> run -> walk: every population "
+                                "(gait spikes dashed)", switches=sw["schedule"]))
     paths.append(write_script(os.path.join(out_dir, "neuropod_pynn.py"), design,
                               schedule=SWITCH_SCHEDULE, ticks=SWITCH_TICKS))
     return paths, summary

@@ -64,7 +64,7 @@ def test_rapid_table_text():
 
 
 def test_rasters_and_script(snn_out):
-    for name in ("walk", "trot", "run", "switch"):
+    for name in ("walk", "trot", "run", "switch", "network"):
         png = (snn_out / f"raster_{name}.png").read_bytes()
         assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
     assert "def build_from_spec" in (snn_out / "neuropod_pynn.py").read_text()
@@ -122,3 +122,22 @@ def test_sweep_separates_good_from_bad():
     # a phase input at the edge passes without the margins
     rows, _ = sweep.sweep({"w_phase": [3.6]})
     assert rows[0]["ok"] and not rows[0]["robust"]
+
+
+def test_every_population_of_the_switch_run():
+    """What raster_network.png draws: the outputs are run()'s, the input is the
+    schedule, and only the requested gait's sCPG fires once a switch has settled."""
+    from npod.snn.cpg import run
+    sched, ticks = cli.SWITCH_SCHEDULE, cli.SWITCH_TICKS
+    trains = cli.network_trains(sched, ticks)
+    assert set(trains) == {"input", "selector", "stop", "walk", "trot", "run", "output"}
+    out = run(sched, ticks)
+    assert {a: list(ts) for a, ts in enumerate(trains["output"]) if len(ts)} == \
+        {a: list(ts) for a, ts in out.items() if len(ts)}
+    assert trains["input"] == [[t for t, g in sched if g == name]
+                               for name in ("walk", "trot", "run")]
+    ends = [t for t, _ in sched[1:]] + [ticks]
+    for (start, gait), end in zip(sched, ends):
+        for name in ("walk", "trot", "run"):
+            late = [t for ts in trains[name] for t in ts if start + 10 <= t < end]
+            assert bool(late) == (name == gait), (gait, name)
