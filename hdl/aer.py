@@ -132,6 +132,11 @@ class Receiver(wiring.Component):
     is); ``ack_n`` is asserted in the cycle after the transfer, and released once the
     sender withdraws REQ. A consumer that is not ready holds the sender off.
 
+    After a reset nothing is delivered until REQ has been seen released: a request held
+    across the reset is acked and dropped (its sender may have changed the data since
+    the ACK it saw before the reset), so a reset can lose the event in flight but never
+    invent one.
+
     Parameters
     ----------
     synchronise : bool
@@ -154,15 +159,26 @@ class Receiver(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        # A stale REQ after a reset only repeats an event (see the class): no flush.
         req, _ = _synchronised(m, "req", self.aer.req_n, self.synchronise, flushed=False)
+        # After a reset, a request may be in flight that this end acked before the reset:
+        # its sender may already have changed the data (allowed once ACK is seen), so it
+        # must not be delivered again (the formal proof in testbench/test_formal.py found
+        # that a reset then invented an event). `armed` says REQ has been seen released
+        # since the reset began; it follows REQ through the reset (the synchroniser runs
+        # on), so a sender idle during the reset is served at once after it. Until armed,
+        # a request is acked and dropped, never delivered.
+        armed = Signal(reset_less=True)
+        with m.If(ResetSignal() | ~armed):
+            m.d.sync += armed.eq(req)
+        with m.If(~armed & ~req):
+            m.d.sync += self.aer.ack_n.eq(0)           # the request in flight: dropped
         m.d.comb += [
             self.events.payload.eq(self.aer.data),
-            self.events.valid.eq(~req & self.aer.ack_n),
+            self.events.valid.eq(armed & ~req & self.aer.ack_n),
         ]
         with m.If(self.events.valid & self.events.ready):
             m.d.sync += self.aer.ack_n.eq(0)
-        with m.Elif(req):
+        with m.Elif(armed & req):
             m.d.sync += self.aer.ack_n.eq(1)
         return m
 

@@ -66,7 +66,10 @@ async def not_ready_holds_the_sender(dut):
 
 
 @cocotb.test()
-async def reset_while_req_held_delivers_once_more(dut):
+async def reset_while_req_held_invents_nothing(dut):
+    """A reset while a delivered request is still held: the sender has seen ACK and may
+    already have changed the data, so the held request is acked and dropped, never
+    delivered again (that would be an event nobody sent); the next one arrives."""
     sink = StreamSink.on(dut, "events", ready=1)
     src = source(dut)
     await reset(dut)
@@ -76,10 +79,12 @@ async def reset_while_req_held_delivers_once_more(dut):
     await FallingEdge(dut.aer__ack_n)
     await ReadOnly()                      # the sink has seen the transfer at this edge
     assert received(sink) == [7]
+    await settle(dut)
+    dut.aer__data.value = 9               # allowed once ACK is seen
     await reset(dut)                      # the FPGA resets while REQ is still held
     await Timer(200, "ns")
-    # The held event is delivered again (servo commands are idempotent) and acknowledged.
-    assert received(sink) == [7] and int(dut.aer__ack_n.value) == 0
+    assert sink.empty(), "delivered a request again after a reset"
+    assert int(dut.aer__ack_n.value) == 0, "the held request is not acked: a stuck sender"
     dut.aer__req_n.value = 1
     await RisingEdge(dut.aer__ack_n)
     await src.send(8)
