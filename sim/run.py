@@ -114,15 +114,24 @@ def _run_with_progress(run, progress_file, duration_s, show):
 
     thread = threading.Thread(target=target, daemon=True)
     thread.start()
+    def read_state():
+        try:
+            return json.loads(progress_file.read_text())
+        except (OSError, ValueError):
+            return None                       # not started yet (building), or being written
+
+    # The bar starts with the simulation, not with the build before it (its own line):
+    # its elapsed time and estimate are then the simulation's.
+    while thread.is_alive() and read_state() is None:
+        thread.join(0.5)
     fmt = "{desc}: {n:.2f}/{total:.2f} s |{bar}| {elapsed}<{remaining} {postfix}"
     with tqdm(total=round(duration_s, 3), unit="s", desc="simulated robot time",
               file=sys.stderr, disable=not show, bar_format=fmt) as bar:
         while thread.is_alive():
             thread.join(0.5)
-            try:
-                state = json.loads(progress_file.read_text())
-            except (OSError, ValueError):
-                continue                      # not started yet (building), or being written
+            state = read_state()
+            if state is None:
+                continue
             bar.n = round(min(state["simulated_s"], duration_s), 3)
             bar.set_postfix_str(f"{state['cycles'] / max(state['wall_s'], 1e-9) / 1e6:.2f} "
                                 f"M cycles/s")
