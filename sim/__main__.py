@@ -138,7 +138,7 @@ def write_outputs(raw, out, animation=True, physics=True, say=False):
         summary["physics"]["total_cpu_s"] = round(time.process_time() - cpu0, 2)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     _step(f"[plots] raster, gait diagram, joint angles{', animation' if animation else ''}"
-          f" (about {15 if animation else 5} s)", say)
+          f" (about {3 if animation else 2} s)", say)
     plots.raster(raw, summary, out / "raster.png")
     plots.gait_diagram(series, summary, out / "gait_diagram.png")
     plots.joint_angles(series, summary, out / "joint_angles.png")

@@ -9,7 +9,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .kinematics import LEGS, Legs, us_to_deg  # noqa: E402
-from .plots import _COLOURS  # noqa: E402
+from .plots import _COLOURS, save_gif  # noqa: E402
 
 __all__ = ["gait", "body", "animation"]
 
@@ -157,7 +157,6 @@ def animation(trace, summary, path, fps=10, max_frames=240):
     (blitting onto one rendered background), so a frame costs a few milliseconds.
     """
     from matplotlib.collections import LineCollection
-    from PIL import Image
 
     from ..snn.balance import _hull
     ft = trace.frame_t
@@ -213,19 +212,11 @@ def animation(trace, summary, path, fps=10, max_frames=240):
               side: [floor_side, *[a for leg in order for a in (legs_side[leg],
                                                                  feet_side[leg])],
                      body_side]}
-    for artists in movers.values():
-        for a in artists:
-            a.set_animated(True)
-    title.set_animated(True)
-    fig.canvas.draw()
-    background = fig.canvas.copy_from_bbox(fig.bbox)
-
     def outline(p):
         h = _hull([tuple(q) for q in p])
         return np.array(h + h[:1])
 
-    images = []
-    for i in idx:
+    def draw(i):
         c = centre[i]
         x0 = np.floor((c[0] - half) / grid_mm) * grid_mm
         y0 = np.floor((c[1] - 1.3 * half) / grid_mm) * grid_mm
@@ -255,14 +246,6 @@ def animation(trace, summary, path, fps=10, max_frames=240):
             feet_side[leg].set_markerfacecolor(colour)
         title.set_text(f"Physics twin   t = {ft[i]:5.2f} s   {_phase_at(summary, ft[i])}   "
                        f"(feet on the ground black, in the air white)")
-        fig.canvas.restore_region(background)
-        for ax, artists in movers.items():
-            for a in artists:
-                ax.draw_artist(a)
-        fig.draw_artist(title)
-        rgba = np.asarray(fig.canvas.buffer_rgba())
-        images.append(Image.fromarray(rgba[:, :, :3]).quantize(
-            colors=64, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE))
-    plt.close(fig)
-    images[0].save(path, save_all=True, append_images=images[1:],
-                   duration=int(round(1000 / fps)), loop=0)
+        return [a for artists in movers.values() for a in artists] + [title]
+
+    save_gif(fig, draw, idx, path, fps, colours=64)
