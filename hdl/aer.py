@@ -59,6 +59,11 @@ class Sender(wiring.Component):
     gait then selected -- the newest -- is sent. Intermediate gaits that were overtaken
     are not sent: SpiNNaker only needs to know the gait the user finally chose.
 
+    With ``spacing_s`` two events start at least that long apart; a change in between
+    is remembered the same way and the newest gait goes out when the time is up. (On
+    SpiNNaker every packet is one spike, and two gait spikes in one network tick add up:
+    the top spaces them by more than a tick.)
+
     The ``ack_n`` input comes from another clock domain and passes a 2-flop synchroniser.
     A new request starts only once ``ack_n`` is seen released, so after a reset in the
     middle of a handshake the far end finishes its half before the next event.
@@ -70,6 +75,9 @@ class Sender(wiring.Component):
     synchronise : bool
         Pass ``ack_n`` through a 2-flop synchroniser (default). Only a hop between two
         blocks on the same clock, as inside the top module, may turn it off.
+    clk_hz, spacing_s : float
+        The clock, and the least time from one request to the next (default 0: none;
+        then ``clk_hz`` is not needed).
 
     Members
     -------
@@ -88,11 +96,18 @@ class Sender(wiring.Component):
     aer: Out(Bus)
     busy: Out(1)
 
-    def __init__(self, base=0, synchronise=True):
+    def __init__(self, base=0, synchronise=True, clk_hz=None, spacing_s=0):
         if not isinstance(base, int) or not 0 <= base <= 0xffff - 3:
             raise ValueError(f"AER base address must be an integer in 0..0xfffc, not {base!r}")
         self.base = base
         self.synchronise = _check_synchronise(synchronise)
+        if isinstance(spacing_s, bool) or not isinstance(spacing_s, (int, float)) or \
+                not spacing_s >= 0:
+            raise ValueError(f"spacing must be a time >= 0 s, not {spacing_s!r}")
+        if spacing_s and (isinstance(clk_hz, bool) or not isinstance(clk_hz, (int, float))
+                          or not clk_hz > 0):
+            raise ValueError(f"a spacing needs the clock: clk_hz must be > 0, not {clk_hz!r}")
+        self.spacing_cycles = round(clk_hz * spacing_s) if spacing_s else 0
         super().__init__()
 
     def elaborate(self, platform):
@@ -107,12 +122,23 @@ class Sender(wiring.Component):
             self.busy.eq(~self.aer.req_n | release),
         ]
 
+        # The spacing: cycles until the next request may start.
+        if self.spacing_cycles > 1:
+            wait = Signal(range(self.spacing_cycles))
+            spaced = wait == 0
+            with m.If(~spaced):
+                m.d.sync += wait.eq(wait - 1)
+        else:
+            wait, spaced = None, C(1)
+
         with m.If(self.new_mode):
             m.d.sync += pending.eq(1)
         with m.If(self.aer.req_n & ~release):
             # Idle: start when there is something to send and the far end is idle.
-            with m.If((self.new_mode | pending) & ack & trusted):
+            with m.If((self.new_mode | pending) & ack & trusted & spaced):
                 m.d.sync += [sent.eq(self.gait), self.aer.req_n.eq(0), pending.eq(0)]
+                if wait is not None:
+                    m.d.sync += wait.eq(self.spacing_cycles - 1)
         with m.Elif(~self.aer.req_n):
             with m.If(~ack):                       # acknowledged: withdraw the request
                 m.d.sync += [self.aer.req_n.eq(1), release.eq(1)]

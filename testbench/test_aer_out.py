@@ -4,6 +4,7 @@
 Configuration: 48 MHz clock, base address 0x40 (so the test sees the base is added).
 """
 
+import os
 import random
 import re
 
@@ -131,6 +132,45 @@ async def delay_new_mode_to_req(dut):
     assert 1 <= cycles <= PAPER_CYCLES, f"AER out takes {cycles} cycles; paper {PAPER_CYCLES}"
 
 
+SPACING_US = 20
+
+
+def _spaced():
+    """Inside the simulator: whether this run is the spaced configuration."""
+    return "NPOD_TB_CONFIG" in os.environ and config().get("spacing_us") == SPACING_US
+
+
+@cocotb.test(skip="NPOD_TB_CONFIG" in os.environ and not _spaced())
+async def spacing_keeps_events_apart_and_sends_the_newest(dut):
+    """With a spacing (the top's: more than a network tick), changes closer than it go
+    out as one event of the newest gait, when the spacing is over; a change after it goes
+    at once."""
+    far = sink(dut)
+    await reset(dut)
+    starts = []
+
+    async def watch():
+        while True:
+            await RisingEdge(dut.clk)
+            await ReadOnly()
+            if int(dut.aer__req_n.value) == 0 and (not starts or starts[-1][1]):
+                starts.append([now(dut), False])
+            elif int(dut.aer__req_n.value) == 1 and starts:
+                starts[-1][1] = True
+    cocotb.start_soon(watch())
+    await change(dut, 1)
+    await Timer(3, "us")
+    await change(dut, 2)
+    await Timer(3, "us")
+    await change(dut, 0)                         # newest, within the spacing
+    await Timer(2 * SPACING_US, "us")
+    assert addresses(far) == [BASE + 1, BASE + 0]
+    gap = (starts[1][0] - starts[0][0]) / (Config().clk_hz * 1e-6)
+    assert SPACING_US <= gap < SPACING_US + 0.2, f"events {gap:.2f} us apart"
+    await change(dut, 2)                         # after the spacing: at once
+    await Timer(1, "us")
+    assert addresses(far) == [BASE + 2]
+
 
 @pytest.mark.report
 def test_aer_out():
@@ -138,11 +178,20 @@ def test_aer_out():
                params={"seed": 11}).run("npod.testbench.test_aer_out")
 
 
+def test_aer_out_spaced():
+    clk = Config().clk_hz
+    Simulation(Sender(base=BASE, clk_hz=clk, spacing_s=SPACING_US * 1e-6), "aer_out_spaced",
+               clk_hz=clk, params={"seed": 11, "spacing_us": SPACING_US}).run(
+        "npod.testbench.test_aer_out", "spacing_keeps_events_apart_and_sends_the_newest")
+
+
 @pytest.mark.parametrize("kwargs, error, message", [
     ({"base": -1}, ValueError, "AER base address must be an integer in 0..0xfffc, not -1"),
     ({"base": 0xfffd}, ValueError, "not 65533"),
     ({"base": "0x40"}, ValueError, "not '0x40'"),
     ({"synchronise": "yes"}, TypeError, "synchronise must be True or False, not 'yes'"),
+    ({"spacing_s": -1}, ValueError, "spacing must be a time >= 0 s, not -1"),
+    ({"spacing_s": 1e-3}, ValueError, "a spacing needs the clock: clk_hz must be > 0, not None"),
 ])
 def test_wrong_arguments_say_what_was_given(kwargs, error, message):
     with pytest.raises(error, match=re.escape(message)):
