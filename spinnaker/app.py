@@ -71,8 +71,11 @@ def parse_args(argv=None):
                        help="dry run: map on a virtual board, check the keys, stop")
     ap.add_argument("--version", type=int, choices=(3, 5),
                     help="board version: 3 (SpiNN-3, 4 chips) or 5 (SpiNN-5, 48 chips)")
-    ap.add_argument("--time-scale-factor", type=int, default=100, metavar="N",
-                    help="wall-clock stretch of a 1 ms tick (default 100, the robot's)")
+    ap.add_argument("--time-scale-factor", type=int,
+                    default=NETWORK["time_scale_factor"], metavar="N",
+                    help="wall-clock stretch of a 1 ms tick (default "
+                         f"{NETWORK['time_scale_factor']}, the robot's; the FPGA's gait "
+                         "spacing and refresh assume it)")
     args = ap.parse_args(argv)
     if args.time_scale_factor < 1:
         ap.error(f"--time-scale-factor must be >= 1, got {args.time_scale_factor}")

@@ -50,6 +50,14 @@ N_SERVOS = 12
 #: Output addresses: FW ``s`` is ``s``, BW ``s`` is ``12 + s`` (docs/spec.md §3).
 N_ADDRESSES = 2 * N_SERVOS
 
+#: The board's default time_scale_factor: a 1 ms network tick takes this many ms of wall
+#: time (the robot's, docs/spinnaker.md). The sPyNNaker application runs at it unless
+#: told otherwise, and the FPGA paces its gait packets by it (``hdl.top.Config``): on
+#: SpiNNaker every packet is one spike, and two gait spikes in one tick add up.
+TIME_SCALE_FACTOR = 100
+#: One network tick of wall time at that factor, in seconds.
+TICK_S = 1e-3 * TIME_SCALE_FACTOR
+
 
 
 class KeyTableError(ValueError):

@@ -98,6 +98,8 @@ def generated_part(spec, n_outputs=None):
                f"    \"dt\": {float(spec['dt'])!r},  # ms per tick\n"
                f"    \"input\": {q(spec['input'])}, \"n_gaits\": {keys.N_GAITS},\n"
                f"    \"output\": {q(spec['output'])}, \"n_outputs\": {n_outputs},\n"
+               "    # the default time_scale_factor; the FPGA paces its gait packets by it\n"
+               f"    \"time_scale_factor\": {keys.TIME_SCALE_FACTOR},\n"
                "}\n\n")
     # Neuron parameters: one table per distinct set (today all populations share one).
     sets = []

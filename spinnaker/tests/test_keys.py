@@ -86,6 +86,9 @@ def test_script_carries_the_network_and_the_table(written):
     assert [(a, b, c, [list(r) for r in rows]) for a, b, c, rows in mod.PROJECTIONS] == \
         [(p["pre"], p["post"], p["receptor"], p["connections"]) for p in sp["projections"]]
     assert mod.NETWORK["n_outputs"] == keys.N_ADDRESSES == 24
+    assert mod.NETWORK["time_scale_factor"] == keys.TIME_SCALE_FACTOR
+    assert mod.parse_args(["--virtual", "--version", "3"]).time_scale_factor == \
+        keys.TIME_SCALE_FACTOR
     text = written.read_text()
     assert "time_scale_factor" in text and "run_forever" in text
     assert max(len(line) for line in text.splitlines()) < 120      # readable, not one line
