@@ -54,6 +54,19 @@ def _timeout_cycles(clk_hz, timeout_s):
     return max(2, round(clk_hz * timeout_s))
 
 
+def _key_filter(key_base, key_mask):
+    """Check a receive key filter: two 32-bit integers, the base inside the mask."""
+    for name, value in (("key base", key_base), ("key mask", key_mask)):
+        if isinstance(value, bool) or not isinstance(value, int) or \
+                not 0 <= value < 1 << 32:
+            raise ValueError(f"receive {name} must be a 32-bit unsigned integer, "
+                             f"not {value!r}")
+    if key_base & ~key_mask:
+        raise ValueError(f"receive key base {key_base:#010x} has bits outside the mask "
+                         f"{key_mask:#010x}: no key would pass")
+    return key_base, key_mask
+
+
 def _saturating_inc(m, counter, when):
     with m.If(when & (counter != (1 << len(counter)) - 1)):
         m.d.sync += counter.eq(counter + 1)
@@ -66,17 +79,35 @@ class Transmitter(wiring.Component):
     edge after the synchronised ack shows its transition (3 cycles per symbol with a far
     end that acks at once: two synchroniser stages and the edge that sends).
 
-    If no ack comes within ``timeout_s`` (SpiNNaker off or unplugged), ``timeout`` rises
-    and ``timeouts`` counts it; the transmitter keeps the packet and the wires as they
-    are and goes on as soon as the ack comes. The wire and ack state survive a reset
-    (they are the far end's state too); a reset in the middle of a packet sends an EOP
-    first, so the far end drops the partial packet and is in step for the next one.
+    Acks (Ref: docs/spec.md §5.3, §5.5):
+
+    * Only a transition that reaches the ack pin after a symbol is on the wires is that
+      symbol's ack. The synchronised ack is absorbed (taken as the current level) in the
+      two cycles after each symbol leaves, which is exactly the time a transition that
+      was at the pin before the symbol takes to come through the synchroniser, and at any
+      time no symbol is waiting for its ack. So a far end's "ready" transition after its
+      reset is absorbed whether or not it comes, and costs no cycle per symbol.
+    * Recovery. If no ack comes within ``timeout_s`` of a symbol, ``timeout`` rises and
+      ``timeouts`` counts it; the ack is taken as it is, an EOP is sent so that the far
+      end drops the partial packet, and once that EOP is acked the ack wire must stay
+      quiet for ``quiet`` cycles (any late transition restarts the wait and is absorbed);
+      then the whole packet is sent again. An EOP that is itself overdue is not retried:
+      the wires stay as they are, ``timeout`` stays high, and the first ack transition
+      (a far end that wakes up, or its ready transition after a reset) resumes it.
+    * A reset frees a waiting transmitter: it forgets the ack it waited for and the
+      packet; the wire state survives (it is the far end's state too), and if a packet
+      was begun an EOP goes out first, recovered as above, so the far end is in step.
+
+    Interface for a formal harness: ``link.data`` changes only at the edge where a symbol
+    is sent, by exactly one code of ``CODE`` or ``EOP``; a symbol is sent only when no
+    symbol is waiting for its ack (``waiting`` low) -- the first of a packet at the edge
+    that takes ``packets`` (valid & ready), the others when ``waiting`` ends.
 
     Parameters
     ----------
     clk_hz : float
     timeout_s : float
-        How long an ack may take before it is reported (default 100 us).
+        How long an ack may take before it is overdue (default 100 us).
 
     Members
     -------
@@ -85,11 +116,14 @@ class Transmitter(wiring.Component):
     timeout : Out(1)
         An ack is overdue now.
     timeouts : Out(8)
-        Overdue acks so far (saturating).
+        Overdue acks so far (saturating); each started one recovery.
     """
 
     def __init__(self, clk_hz, timeout_s=100e-6):
         self.timeout_cycles = _timeout_cycles(clk_hz, timeout_s)
+        # Quiet time before a resend: late acks of a slow far end are absorbed, not taken
+        # for the resent packet's (1/16 of the timeout, at least 16 cycles).
+        self.quiet_cycles = max(16, self.timeout_cycles // 16)
         super().__init__({
             "packets": In(stream.Signature(PacketLayout)),
             "link": Out(Link),
@@ -104,27 +138,48 @@ class Transmitter(wiring.Component):
 
         # State shared with the far end: not reset.
         wires = Signal(7, reset_less=True)
-        ack_seen = Signal(reset_less=True)
-        waiting = Signal(reset_less=True)      # a symbol is out, its ack not yet seen
         partial = Signal(reset_less=True)      # a packet was begun and not ended
         m.d.comb += self.link.data.eq(wires)
 
-        ack_now = waiting & (ack != ack_seen)
-        free = ~waiting | ack_now              # a symbol may go out at the next edge
-        with m.If(ack_now):
-            m.d.sync += [ack_seen.eq(ack), waiting.eq(0)]
-        with m.Elif(~waiting):
+        ack_seen = Signal()
+        blind = Signal(range(3), init=2)       # cycles left in which acks are absorbed
+        waiting = Signal()                     # a symbol is out, its ack not yet seen
+        recovering = Signal()                  # the recovery EOP is out
+        quiet = Signal(range(self.quiet_cycles + 1))   # cycles left before a resend
+
+        ack_now = waiting & (blind == 0) & (ack != ack_seen)
+        with m.If(blind != 0):
+            m.d.sync += blind.eq(blind - 1)
+        with m.If((blind != 0) | ~waiting | ack_now):
             m.d.sync += ack_seen.eq(ack)       # an ack nobody asked for is absorbed
+        with m.If(ack_now):
+            m.d.sync += waiting.eq(0)
 
         # Overdue acks.
         count = Signal(range(self.timeout_cycles + 1))
+        overdue = count == self.timeout_cycles
         with m.If(waiting & ~ack_now):
-            with m.If(count != self.timeout_cycles):
+            with m.If(~overdue):
                 m.d.sync += count.eq(count + 1)
         with m.Else():
             m.d.sync += count.eq(0)
-        m.d.comb += self.timeout.eq(count == self.timeout_cycles)
-        _saturating_inc(m, self.timeouts, waiting & ~ack_now & (count == self.timeout_cycles - 1))
+        m.d.comb += self.timeout.eq(overdue)
+        expire = waiting & ~ack_now & ~recovering & (count == self.timeout_cycles - 1)
+        _saturating_inc(m, self.timeouts, expire)
+        need_eop = Signal()                    # the recovery EOP is still to be sent
+        with m.If(expire):
+            m.d.sync += [waiting.eq(0), need_eop.eq(1)]   # ack taken as it is (absorbed)
+
+        # Quiet wait after the recovery EOP's ack: any transition restarts it.
+        with m.If(quiet != 0):
+            with m.If(ack != ack_seen):
+                m.d.sync += [ack_seen.eq(ack), quiet.eq(self.quiet_cycles)]
+            with m.Else():
+                m.d.sync += quiet.eq(quiet - 1)
+        with m.If(recovering & ack_now):
+            m.d.sync += [recovering.eq(0), quiet.eq(self.quiet_cycles)]
+
+        free = (~waiting | ack_now) & ~recovering & (quiet == 0) & ~expire
 
         # The packet being sent, as 18 nibbles; `last` is the index of its last nibble.
         busy = Signal()
@@ -139,7 +194,7 @@ class Transmitter(wiring.Component):
         incoming = Cat(header, p.key, p.payload)
 
         def send(code):
-            m.d.sync += [wires.eq(wires ^ code), waiting.eq(1)]
+            m.d.sync += [wires.eq(wires ^ code), waiting.eq(1), blind.eq(2)]
 
         def code_of(nibble, name):
             code = Signal(7, name=name)
@@ -149,73 +204,99 @@ class Transmitter(wiring.Component):
                         m.d.comb += code.eq(wires_)
             return code
 
-        current = Signal(4)                    # nibbles[index], for 1 <= index <= 17
+        current = Signal(4)                    # nibbles[index], for 0 <= index <= 17
         with m.Switch(index):
-            for i in range(1, 18):
+            for i in range(18):
                 with m.Case(i):
                     m.d.comb += current.eq(nibbles[4 * i:4 * i + 4])
         first_code = code_of(incoming[:4], "first_code")
         current_code = code_of(current, "current_code")
 
-        m.d.comb += self.packets.ready.eq(~busy & ~partial & free)
+        m.d.comb += self.packets.ready.eq(~busy & ~partial & ~need_eop & free)
         with m.If(self.packets.valid & self.packets.ready):
             m.d.sync += [nibbles.eq(incoming), index.eq(1), busy.eq(1), partial.eq(1),
                          last.eq(Mux(p.has_payload, 17, 9))]
             send(first_code)
+        with m.Elif(free & (need_eop | (~busy & partial))):
+            send(EOP)                          # recovery, or after a reset mid-packet
+            m.d.sync += [partial.eq(0), need_eop.eq(0), recovering.eq(1), index.eq(0)]
         with m.Elif(busy & free):
             with m.If(index > last):
                 send(EOP)
                 m.d.sync += [busy.eq(0), partial.eq(0)]
             with m.Else():
                 send(current_code)
-                m.d.sync += index.eq(index + 1)
-        with m.Elif(~busy & partial & free):
-            send(EOP)                          # after a reset mid-packet
-            m.d.sync += partial.eq(0)
+                m.d.sync += [index.eq(index + 1), partial.eq(1)]
         return m
 
 
 class Receiver(wiring.Component):
     """Receives 2-of-7 symbols, acks each, and delivers whole, checked packets.
 
-    Every wire passes a 2-flop synchroniser. A symbol is taken when the wires differ from
-    their state at the last symbol in two or more places and have held still for two
-    samples: a glitch shorter than a clock (which a synchroniser shows for at most one
-    sample) is never taken, and the two wires of a symbol may arrive skewed. Exactly two
-    changed wires of the code table give a nibble or EOP; anything else is an illegal
-    symbol. Nibbles fill the packet in place, and its parity is kept as they arrive.
+    Wires. Every wire passes a 2-flop synchroniser and then a per-wire filter: a wire's
+    filtered level follows it once two successive samples agree, so a glitch shorter
+    than a clock (which a synchroniser shows for at most one sample) never gets through,
+    while the two wires of a symbol may arrive skewed. A symbol is taken when the
+    filtered wires differ from their state at the last symbol in two or more places:
+    exactly two changed wires of the code table give a nibble or EOP; anything else is
+    an illegal symbol. A wire that changed alone for longer than ``timeout_s`` is taken
+    as the current state (an illegal symbol). Every symbol is acked with one transition.
 
-    At EOP a packet of 10 or 18 nibbles whose payload flag agrees with its length and
-    whose parity is odd is offered on ``packets``, and the EOP's ack is held back until
-    it is taken (back-pressure to the far end). Any other packet is dropped and counted:
-    ``parity_errors``, ``framing_errors`` (EOP at the wrong place, too many nibbles, a
-    flag that disagrees with the length) or ``symbol_errors`` (illegal symbols, and wires
-    that changed alone for longer than ``timeout_s``, which are then taken as the
-    current state). Every symbol is acked, so the far end is never stuck, and the next
-    EOP brings the receiver back in step by itself.
+    Reset (Ref: docs/spec.md §5.3). Leaving reset, the receiver waits 3 cycles (its
+    synchroniser and filter then show the wires as they are), takes that state as the
+    last symbol's, and makes one "ready" transition on its ack wire. That transition
+    also acks whatever symbol was on the wires at the reset, so a far end waiting for
+    the ack of a symbol, or of an EOP the receiver held back, is never stuck.
+
+    Packets. Nibbles fill the packet in place and its parity is kept as they arrive. At
+    EOP a packet is good when it has 10 or 18 nibbles, its payload flag agrees with its
+    length, its parity is odd, its header is normal multicast (bits 7:6 type 00, bits
+    5:4 emergency routing 00; the timestamp bits 3:2 are accepted whatever they hold, as
+    a router may stamp them) and its key passes the filter ``key & key_mask ==
+    key_base``. A good packet moves to the output register (``packets``) at once; if
+    the output still holds the packet before, it waits where it was assembled and its
+    EOP's ack is held back until the output is free (back-pressure to the far end).
+    So the receiver keeps taking symbols while one finished packet waits: it stops only
+    at the EOP of the second. Any other packet is dropped and counted, in the first of
+    ``symbol_errors`` (illegal symbols, counted as they come), ``framing_errors`` (EOP
+    at the wrong place, too many nibbles, a flag that disagrees with the length),
+    ``parity_errors``, ``header_errors`` (a packet type other than multicast, or
+    emergency routed) and ``key_drops`` (a key outside the filter). Every symbol is
+    acked, so the far end is never stuck, and the next EOP brings the receiver back in
+    step by itself.
+
+    Interface for a formal harness: ``link.ack`` toggles only at a symbol taken (at the
+    edge that takes it), at the edge where a held-back EOP's packet moves to the output,
+    and once at the edge that ends the 3 cycles after reset; ``packets`` follows the
+    stream rules (payload stable while valid and not ready).
 
     Parameters
     ----------
     clk_hz : float
     timeout_s : float
         How long a lone changed wire may wait for its partner (default 10 us).
+    key_base, key_mask : int
+        The key filter (default 0, 0: every key passes).
 
     Members
     -------
     link : In(Link)
     packets : Out(stream.Signature(PacketLayout))
-    parity_errors, framing_errors, symbol_errors : Out(8)
+    parity_errors, framing_errors, symbol_errors, header_errors, key_drops : Out(8)
         Saturating counts of dropped packets and bad symbols.
     """
 
-    def __init__(self, clk_hz, timeout_s=10e-6):
+    def __init__(self, clk_hz, timeout_s=10e-6, key_base=0, key_mask=0):
         self.timeout_cycles = _timeout_cycles(clk_hz, timeout_s)
+        self.key_base, self.key_mask = _key_filter(key_base, key_mask)
         super().__init__({
             "link": In(Link),
             "packets": Out(stream.Signature(PacketLayout)),
             "parity_errors": Out(8),
             "framing_errors": Out(8),
             "symbol_errors": Out(8),
+            "header_errors": Out(8),
+            "key_drops": Out(8),
         })
 
     def elaborate(self, platform):
@@ -223,18 +304,30 @@ class Receiver(wiring.Component):
         synced = Signal(7)
         m.submodules.data_sync = cdc.FFSynchronizer(self.link.data, synced)
         prev = Signal(7, reset_less=True)
+        held = Signal(7, reset_less=True)
         m.d.sync += prev.eq(synced)
+        # Per-wire filter: a wire's level counts once two successive samples agree.
+        stable = ~(synced ^ prev)
+        wires = Signal(7)
+        m.d.comb += wires.eq((synced & stable) | (held & ~stable))
+        m.d.sync += held.eq(wires)
 
         # State shared with the far end: not reset.
         last = Signal(7, reset_less=True)      # the wires as of the last symbol taken
         ack = Signal(reset_less=True)
         m.d.comb += self.link.ack.eq(ack)
 
-        diff = synced ^ last
+        # Leaving reset: 3 cycles, then take the wires as they are and make the ready
+        # transition.
+        starting = Signal(range(4), init=3)
+        with m.If(starting != 0):
+            m.d.sync += [starting.eq(starting - 1), last.eq(wires)]
+            with m.If(starting == 1):
+                m.d.sync += ack.eq(~ack)
+
+        diff = wires ^ last
         ones = Signal(3)
         m.d.comb += ones.eq(sum(diff[i] for i in range(7)))
-        still = synced == prev
-        holding = self.packets.valid           # a good packet waits for its consumer
 
         nibble = Signal(4)
         is_data = Signal()
@@ -246,15 +339,19 @@ class Receiver(wiring.Component):
             with m.Case(EOP):
                 m.d.comb += is_eop.eq(1)
 
+        done = Signal()                        # a good packet waits in the assembly
+        out = self.packets
+        taken = out.valid & out.ready
+
         # A lone changed wire for too long.
         lone = Signal(range(self.timeout_cycles + 1))
         stuck = lone == self.timeout_cycles
-        with m.If((ones == 1) & ~holding & ~stuck):
+        with m.If((ones == 1) & ~done & ~stuck & (starting == 0)):
             m.d.sync += lone.eq(lone + 1)
         with m.Else():
             m.d.sync += lone.eq(0)
 
-        take = ~holding & still & ((ones >= 2) | stuck)
+        take = (starting == 0) & ~done & ((ones >= 2) | stuck)
 
         index = Signal(range(19))
         nibbles = Signal(72)
@@ -262,16 +359,25 @@ class Receiver(wiring.Component):
         bad = Signal()                         # an illegal symbol (already counted)
         long = Signal()                        # more than 18 nibbles
         flag = nibbles[1]
-        p = self.packets.payload
-        m.d.comb += [p.key.eq(nibbles[8:40]), p.payload.eq(nibbles[40:72]),
-                     p.has_payload.eq(flag)]
+        key = nibbles[8:40]
 
         def restart():
             m.d.sync += [index.eq(0), parity.eq(0), bad.eq(0), long.eq(0)]
 
+        def deliver():
+            m.d.sync += [out.valid.eq(1), out.payload.key.eq(key),
+                         out.payload.payload.eq(nibbles[40:72]),
+                         out.payload.has_payload.eq(flag)]
+
+        with m.If(taken):
+            m.d.sync += out.valid.eq(0)
         good_length = Mux(flag, index == 18, index == 10)
+        framing = ~bad & (long | ~good_length)
+        odd = ~bad & ~framing & parity
+        header_ok = nibbles[4:8] == 0          # multicast, not emergency routed
+        key_ok = (key & self.key_mask) == self.key_base
         with m.If(take):
-            m.d.sync += last.eq(synced)
+            m.d.sync += last.eq(wires)
             with m.If(is_data):
                 m.d.sync += ack.eq(~ack)
                 with m.If(index == 18):
@@ -284,18 +390,24 @@ class Receiver(wiring.Component):
                                 m.d.sync += nibbles[4 * i:4 * i + 4].eq(nibble)
             with m.Elif(is_eop):
                 restart()
-                framing = ~bad & (long | ~good_length)
-                with m.If(~bad & ~framing & parity):
-                    m.d.sync += self.packets.valid.eq(1)     # ack when taken
+                with m.If(odd & header_ok & key_ok):
+                    with m.If(~out.valid | taken):
+                        deliver()
+                        m.d.sync += ack.eq(~ack)
+                    with m.Else():
+                        m.d.sync += done.eq(1)       # ack when the output is free
                 with m.Else():
                     m.d.sync += ack.eq(~ack)
                     _saturating_inc(m, self.framing_errors, framing)
                     _saturating_inc(m, self.parity_errors, ~bad & ~framing & ~parity)
+                    _saturating_inc(m, self.header_errors, odd & ~header_ok)
+                    _saturating_inc(m, self.key_drops, odd & header_ok & ~key_ok)
             with m.Else():
                 m.d.sync += [ack.eq(~ack), bad.eq(1)]
                 _saturating_inc(m, self.symbol_errors, 1)
-        with m.If(self.packets.valid & self.packets.ready):
-            m.d.sync += [self.packets.valid.eq(0), ack.eq(~ack)]
+        with m.If(done & taken):
+            deliver()
+            m.d.sync += [done.eq(0), ack.eq(~ack)]
         return m
 
 
@@ -303,14 +415,18 @@ class AerSpinn(wiring.Component):
     """The AER-SpiNN interface: AER events to SpiNNaker packets and back.
 
     Outgoing, an AER event becomes a 40-bit multicast packet with key
-    ``key_base | address``. Incoming, a packet's key[15:0] becomes an AER event
-    (40- and 72-bit packets alike; the payload is not used by NeuroPod).
+    ``key_base | address``. Incoming, a normal multicast packet whose key passes the
+    filter ``key & rx_key_mask == rx_key_base`` becomes the AER event
+    ``(key & ~rx_key_mask)[15:0]`` (40- and 72-bit packets alike; the payload is not
+    used by NeuroPod); any other packet is dropped and counted (see :class:`Receiver`).
 
     Parameters
     ----------
     clk_hz : float
     key_base : int
         Key bits ORed onto every outgoing event's 16-bit address.
+    rx_key_base, rx_key_mask : int
+        The receive key filter (default 0, 0: every key passes, address ``key[15:0]``).
     tx_timeout_s, rx_timeout_s : float
         See :class:`Transmitter` and :class:`Receiver`.
     synchronise : bool
@@ -327,15 +443,18 @@ class AerSpinn(wiring.Component):
     rx : In(Link)
         The incoming 2-of-7 link.
     errors : Out(StructLayout)
-        The link's error counters and the overdue-ack flag.
+        The link's error counters and the overdue-ack flag: ``header`` counts packets
+        dropped for a type other than multicast or emergency routing, ``filtered`` those
+        whose key is outside the filter.
     """
 
     ErrorLayout = data.StructLayout({
         "timeout": 1, "timeouts": 8, "parity": 8, "framing": 8, "symbol": 8,
+        "header": 8, "filtered": 8,
     })
 
     def __init__(self, clk_hz, key_base=0, tx_timeout_s=100e-6, rx_timeout_s=10e-6,
-                 synchronise=True):
+                 synchronise=True, rx_key_base=0, rx_key_mask=0):
         _timeout_cycles(clk_hz, tx_timeout_s)
         _timeout_cycles(clk_hz, rx_timeout_s)
         if isinstance(key_base, bool) or not isinstance(key_base, int) or \
@@ -343,6 +462,7 @@ class AerSpinn(wiring.Component):
             raise ValueError(f"key base must be a 32-bit unsigned integer, not {key_base!r}")
         self.clk_hz = clk_hz
         self.key_base = key_base
+        self.rx_key_base, self.rx_key_mask = _key_filter(rx_key_base, rx_key_mask)
         self.tx_timeout_s = tx_timeout_s
         self.rx_timeout_s = rx_timeout_s
         if not isinstance(synchronise, bool):
@@ -360,7 +480,8 @@ class AerSpinn(wiring.Component):
         m = Module()
         m.submodules.aer_rx = aer_rx = aer.Receiver(synchronise=self.synchronise)
         m.submodules.link_tx = tx = Transmitter(self.clk_hz, self.tx_timeout_s)
-        m.submodules.link_rx = rx = Receiver(self.clk_hz, self.rx_timeout_s)
+        m.submodules.link_rx = rx = Receiver(self.clk_hz, self.rx_timeout_s,
+                                             self.rx_key_base, self.rx_key_mask)
         m.submodules.aer_tx = aer_tx = aer.EventSender(synchronise=self.synchronise)
         wiring.connect(m, wiring.flipped(self.aer_in), aer_rx.aer)
         wiring.connect(m, aer_tx.aer, wiring.flipped(self.aer_out))
@@ -374,7 +495,8 @@ class AerSpinn(wiring.Component):
             aer_rx.events.ready.eq(tx.packets.ready),
 
             aer_tx.events.valid.eq(rx.packets.valid),
-            aer_tx.events.payload.eq(rx.packets.payload.key[:16]),
+            aer_tx.events.payload.eq((rx.packets.payload.key &
+                                      (~self.rx_key_mask & 0xffffffff))[:16]),
             rx.packets.ready.eq(aer_tx.events.ready),
 
             self.errors.timeout.eq(tx.timeout),
@@ -382,5 +504,7 @@ class AerSpinn(wiring.Component):
             self.errors.parity.eq(rx.parity_errors),
             self.errors.framing.eq(rx.framing_errors),
             self.errors.symbol.eq(rx.symbol_errors),
+            self.errors.header.eq(rx.header_errors),
+            self.errors.filtered.eq(rx.key_drops),
         ]
         return m

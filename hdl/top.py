@@ -44,12 +44,16 @@ class Config:
         application's input device on SpiNNaker link 0 declares.
     rx_key_base, rx_key_mask : the receive key filter (issue 10 item 7, built in the
         link's gateware): a key ``k`` from SpiNNaker is taken only when
-        ``k & rx_key_mask == rx_key_base``, as address ``k[15:0]`` (= ``k & ~mask``);
-        any other key is to be dropped and counted. Defaults: ``keys.OUTPUT``, the
+        ``k & rx_key_mask == rx_key_base``, as address ``(k & ~mask)[15:0]``; any
+        other key is dropped and counted (``status.link.filtered``). Defaults: ``keys.OUTPUT``, the
         block sPyNNaker allocates to the network's output population (checked by
         ``make test`` on virtual boards, and by the script on the real one).
     tx_timeout_s : how long SpiNNaker may take to ack before ``status.timeout``.
     rx_timeout_s : how long a lone changed wire waits for its partner.
+    gait_refresh_s : the period, in seconds, at which the current gait is sent again
+        (default 250 us; docs/spec.md §5.5): a gait packet lost on the link (a fault,
+        a far-end reset) is replaced within one period, and SpiNNaker's network takes
+        a repeated spike of the running gait as a no-op. ``None`` turns it off.
     frame_hz, calibration : the servos (see ``pwm.PWMBlock``, ``calibration``).
     """
 
@@ -63,6 +67,7 @@ class Config:
     rx_key_mask: int = keys.fpga_config()["rx_key_mask"]
     tx_timeout_s: float = 100e-6
     rx_timeout_s: float = 10e-6
+    gait_refresh_s: float | None = 250e-6
     frame_hz: float = 50.0
     calibration: tuple = field(default=CALIBRATION)
 
@@ -85,7 +90,7 @@ class NeuroPod(wiring.Component):
     leds : Out(2)
         The gait in binary.
     status_leds : Out(2)
-        Bit 0: the link has seen an error or an overdue ack; bit 1: the decoder has
+        Bit 0: the link has seen an error, dropped a packet or an overdue ack; bit 1: the decoder has
         dropped an event with an unknown address.
     tx : Out(Link)
         Outgoing 2-of-7 link to SpiNNaker (7 data out, ack in).
@@ -118,7 +123,16 @@ class NeuroPod(wiring.Component):
                                      config.buttons_active_low)
         self.aer_out = aer.Sender(base=config.gait_base, synchronise=False)
         self.aer_spinn = AerSpinn(config.clk_hz, config.key_base, config.tx_timeout_s,
-                                  config.rx_timeout_s, synchronise=False)
+                                  config.rx_timeout_s, synchronise=False,
+                                  rx_key_base=config.rx_key_base,
+                                  rx_key_mask=config.rx_key_mask)
+        refresh = config.gait_refresh_s
+        if refresh is not None and (isinstance(refresh, bool) or
+                                    not isinstance(refresh, (int, float)) or
+                                    not 1e-6 <= refresh <= 1.0):
+            raise ValueError(f"gait refresh period must be None or 1e-6..1.0 s, "
+                             f"not {refresh!r}")
+        self.refresh_cycles = None if refresh is None else round(config.clk_hz * refresh)
         self.aer_in = aer.Receiver(synchronise=False)
         self.decoder = PatternDecoder(error_bits=8)
         self.pwm_block = PWMBlock(config.clk_hz, config.frame_hz, config.calibration)
@@ -135,8 +149,20 @@ class NeuroPod(wiring.Component):
 
         m.d.comb += [
             sel.up.eq(self.up), sel.down.eq(self.down), self.leds.eq(sel.leds),
-            out.gait.eq(sel.gait), out.new_mode.eq(sel.new_mode),
+            out.gait.eq(sel.gait),
         ]
+        # The gait refresh: the current gait is sent again every refresh period (the
+        # period restarts at each gait change). Ref: docs/spec.md §5.5.
+        if self.refresh_cycles is None:
+            m.d.comb += out.new_mode.eq(sel.new_mode)
+        else:
+            timer = Signal(range(self.refresh_cycles))
+            tick = timer == self.refresh_cycles - 1
+            with m.If(sel.new_mode | tick):
+                m.d.sync += timer.eq(0)
+            with m.Else():
+                m.d.sync += timer.eq(timer + 1)
+            m.d.comb += out.new_mode.eq(sel.new_mode | tick)
         wiring.connect(m, out.aer, link.aer_in)
         wiring.connect(m, link.tx, wiring.flipped(self.tx))
         wiring.connect(m, wiring.flipped(self.rx), link.rx)
@@ -151,7 +177,8 @@ class NeuroPod(wiring.Component):
             self.status.link.eq(e),
             self.status.decoder_errors.eq(dec.errors),
             self.status_leds[0].eq(e.timeout | (e.timeouts != 0) | (e.parity != 0) |
-                                   (e.framing != 0) | (e.symbol != 0)),
+                                   (e.framing != 0) | (e.symbol != 0) |
+                                   (e.header != 0) | (e.filtered != 0)),
             self.status_leds[1].eq(dec.errors != 0),
         ]
         return m
