@@ -179,7 +179,10 @@ class Transmitter(wiring.Component):
         with m.If(recovering & ack_now):
             m.d.sync += [recovering.eq(0), quiet.eq(self.quiet_cycles)]
 
-        free = (~waiting | ack_now) & ~recovering & (quiet == 0) & ~expire
+        # Nothing is sent while the reset is held: the wires are not reset, and the state
+        # that would follow a symbol (waiting, recovering) is.
+        free = ((~waiting | ack_now) & ~recovering & (quiet == 0) & ~expire &
+                ~ResetSignal("sync"))
 
         # The packet being sent, as 18 nibbles; `last` is the index of its last nibble.
         busy = Signal()

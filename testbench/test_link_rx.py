@@ -43,8 +43,15 @@ class Packets:
 async def start(dut, **kw):
     drv = LinkSource(LinkBus.from_prefix(dut, "link"), **kw)
     sink = Packets(dut)
-    await reset(dut)
+    await reset_and_ready(dut, drv)
     return drv, sink
+
+
+async def reset_and_ready(dut, drv):
+    """Reset, and wait for the receiver's ready transition (docs/spec.md §5.3)."""
+    ready = cocotb.start_soon(drv.wait_ready())
+    await reset(dut)
+    await ready
 
 
 async def counters(dut):
@@ -126,19 +133,24 @@ async def glitches_shorter_than_a_clock_are_ignored(dut):
 
 
 @cocotb.test()
-async def not_ready_holds_back_the_eop_ack(dut):
+async def not_ready_holds_back_the_second_eop_ack(dut):
+    """One finished packet waits in the output; symbols are still taken and acked (a
+    second packet buffer), and only the next EOP's ack is held back."""
     drv, sink = await start(dut)
     await settle(dut)
     dut.packets__ready.value = 0
-    task = cocotb.start_soon(drv.send_now(Packet(0xBEEF)))
+    await drv.send_now(Packet(0xBEEF))              # acked: it waits in the output
+    nib = Packet(0xF00D, 0x1234).nibbles()
+    await drv.send_raw(nib, eop=False)              # every nibble taken and acked
+    task = cocotb.start_soon(drv.send_symbol(EOP_WIRES))
     await Timer(5, "us")
-    assert not task.done(), "the EOP was acked before the packet was taken"
+    assert not task.done(), "the second EOP was acked before the first packet was taken"
     assert sink.got == []
     await settle(dut)
     dut.packets__ready.value = 1
     await task
     await Timer(200, "ns")
-    assert sink.got == [Packet(0xBEEF)]
+    assert sink.got == [Packet(0xBEEF), Packet(0xF00D, 0x1234)]
 
 
 @cocotb.test()
@@ -158,7 +170,7 @@ async def reset_mid_packet_drops_only_that_packet(dut):
     drv, sink = await start(dut)
     nib = Packet(0x5555, 0x6666).nibbles()
     await drv.send_raw(nib[:7], eop=False)
-    await reset(dut)
+    await reset_and_ready(dut, drv)
     await drv.send_raw(nib[7:])           # the rest of the packet, then EOP: framing
     await drv.send_now(Packet(0xAAAA))
     await Timer(1, "us")

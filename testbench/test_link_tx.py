@@ -70,7 +70,10 @@ async def acks_from_zero_to_several_microseconds(dut):
 
 
 @cocotb.test()
-async def missing_acks_flag_a_timeout_and_resume(dut):
+async def missing_acks_flag_a_timeout_and_recover(dut):
+    """The recovery policy (docs/spec.md §5.5): an overdue ack is counted, taken as it
+    is, and answered with one EOP; that EOP is not retried while the far end is silent;
+    the first ack after it resumes the transmitter, which sends the packet again."""
     mon = monitor(dut)
     src = source(dut)
     await reset(dut)
@@ -78,20 +81,24 @@ async def missing_acks_flag_a_timeout_and_resume(dut):
     await src.send(Packet(0xC0FFEE, 7).to_stream())
     await Timer(50, "us")
     await ReadOnly()
-    assert int(dut.timeout.value) == 0, "flagged before the timeout"
+    assert int(dut.timeout.value) == 0 and int(dut.timeouts.value) == 0, \
+        "flagged before the timeout"
     wires = int(dut.link__data.value)
-    await Timer(100, "us")
+    await Timer(60, "us")
     await ReadOnly()
-    assert int(dut.timeout.value) == 1 and int(dut.timeouts.value) == 1
-    assert int(dut.link__data.value) == wires, "the wires moved without an ack"
+    assert int(dut.timeouts.value) == 1
+    assert int(dut.link__data.value) == wires ^ spinnlink.EOP, "no recovery EOP"
     await Timer(300, "us")
     await ReadOnly()
+    assert int(dut.timeout.value) == 1, "the recovery EOP's ack is overdue too"
     assert int(dut.timeouts.value) == 1, "one overdue ack is one timeout"
+    assert int(dut.link__data.value) == wires ^ spinnlink.EOP, "the EOP was retried"
     await settle(dut)
     mon.resume()                                 # plugged back in
     await src.wait()
-    await mon.wait_packets(1)
-    assert mon.drain() == [Packet(0xC0FFEE, 7)] and mon.errors == []
+    await mon.wait_packets(2)
+    assert mon.drain() == [Packet(0xC0FFEE, 7)]
+    assert len(mon.errors) == 1 and mon.errors[0].startswith("framing"), mon.errors
     await ReadOnly()
     assert int(dut.timeout.value) == 0
 

@@ -222,6 +222,10 @@ class LinkSource(Model):
         if gap:
             await Timer(gap, "ps")
 
+    async def wait_ready(self, timeout_ps=1_000_000):
+        """Wait for the receiver's ready transition (after its reset; docs/spec.md §5.3)."""
+        await with_timeout(self.bus.ack.value_change, timeout_ps, "ps")
+
     async def send_now(self, packet):
         """Send one packet at once, past the queue: its nibbles, then EOP."""
         for n in packet.nibbles():
@@ -274,6 +278,9 @@ class LinkSink(Model):
     acks : int
         Ack transitions made.
     """
+
+    #: The least time between two acks (a symbol found waiting when the last was acked).
+    MIN_GAP_PS = 25_000
 
     def __init__(self, bus, *, delay_ps=0, on_packet=None):
         self.bus = bus
@@ -331,11 +338,13 @@ class LinkSink(Model):
         bus = self.bus
         await Timer(1, "ps")
         last = int(bus.data.value)
+        fresh = True
         while True:
-            await bus.data.value_change
-            now = int(bus.data.value)
+            now = int(bus.data.value)     # wires that moved while this end was busy count
             diff = now ^ last
             if _ones(diff) < 2:
+                await bus.data.value_change
+                fresh = True
                 continue                  # a wire of a symbol still to come (or a glitch)
             last = now
             ended = False
@@ -361,8 +370,11 @@ class LinkSink(Model):
                 self._nibbles.append(None)
             await self._resume.wait()
             delay = _value(self.delay_ps)
+            if not fresh:                 # found on the wires after the last ack: two acks
+                delay = max(delay, self.MIN_GAP_PS)   # never merge into one level
             if delay:
                 await Timer(delay, "ps")
+            fresh = False
             self._level ^= 1
             bus.ack.value = self._level
             self.acks += 1
