@@ -51,7 +51,14 @@ def ends(dut, monitor_delay=0, on_packet=None):
 def errors(dut):
     view = AerSpinn.ErrorLayout.from_bits(int(dut.errors.value))
     return {name: int(view[name]) for name in ("timeout", "timeouts", "parity", "framing",
-                                               "symbol")}
+                                               "symbol", "header", "filtered")}
+
+
+async def reset_and_ready(dut, drv):
+    """Reset, and wait for the receiver's ready transition (docs/spec.md §5.3)."""
+    ready = cocotb.start_soon(drv.wait_ready())
+    await reset(dut)
+    await ready
 
 
 @cocotb.test()
@@ -70,7 +77,7 @@ async def events_out_as_packets(dut):
 async def packets_in_as_events(dut):
     rng = random.Random(config()["seed"] + 1)
     src, sink, mon, drv = ends(dut)
-    await reset(dut)
+    await reset_and_ready(dut, drv)
     packets = [Packet(rng.getrandbits(32), rng.getrandbits(32) if i % 2 else None)
                for i in range(60)]
     for p in packets:
@@ -82,14 +89,15 @@ async def packets_in_as_events(dut):
 @cocotb.test()
 async def errors_are_visible(dut):
     src, sink, mon, drv = ends(dut)
-    await reset(dut)
+    await reset_and_ready(dut, drv)
     await drv.send_now(Packet(5, header=Packet(5).header_byte() ^ 1))
     await drv.send_raw(Packet(6).nibbles()[:3])
     await drv.send_raw([], extra=[0b0110000])
     await drv.send_now(Packet(7))
     await Timer(1, "us")
     await ReadOnly()
-    assert errors(dut) == {"timeout": 0, "timeouts": 0, "parity": 1, "framing": 1, "symbol": 1}
+    assert errors(dut) == {"timeout": 0, "timeouts": 0, "parity": 1, "framing": 1, "symbol": 1,
+                           "header": 0, "filtered": 0}
     assert [e.address for e in sink.drain()] == [7]
 
 
@@ -97,7 +105,7 @@ async def errors_are_visible(dut):
 async def delay_each_direction(dut):
     eop_edges = []
     src, sink, mon, drv = ends(dut, on_packet=lambda p: eop_edges.append(now(dut)))
-    await reset(dut)
+    await reset_and_ready(dut, drv)
     # Outgoing: AER REQ in to EOP on the wires.
     tx = []
     for a in (0x0001, 0xBEEF, 0x0000):

@@ -48,6 +48,10 @@ async def loopback_round_trip_and_throughput(dut):
     sink = StreamSink.on(dut, "rx_out", ready=1)
     src = StreamSource.on(dut, "tx_in")
     await reset(dut)
+    # The receiver's ready transition (3 cycles after reset) must come before the first
+    # symbol: one that arrives after it would be taken for its ack, and the two ends would
+    # run one symbol out of step (twice as fast, and not the protocol being measured).
+    await Timer(1, "us")
     sent = [random_packet(rng, payload_share=0.0) for _ in range(200)]
     for p in sent:
         await src.send(p.to_stream())
@@ -75,6 +79,7 @@ async def loopback_72bit_packets(dut):
     sink = StreamSink.on(dut, "rx_out", ready=1)
     src = StreamSource.on(dut, "tx_in")
     await reset(dut)
+    await Timer(1, "us")
     sent = [random_packet(rng, payload_share=1.0) for _ in range(100)]
     for p in sent:
         await src.send(p.to_stream())
