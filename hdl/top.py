@@ -23,7 +23,7 @@ from . import aer
 from .calibration import CALIBRATION
 from .decoder import PatternDecoder
 from .pwm import N_SERVOS, PWMBlock
-from .selector import GaitSelector
+from .selector import Gait, GaitSelector
 from .spinnlink import AerSpinn, Link
 
 __all__ = ["Config", "NeuroPod", "StatusLayout"]
@@ -152,12 +152,13 @@ class NeuroPod(wiring.Component):
             out.gait.eq(sel.gait),
         ]
         # The gait refresh: the current gait is sent again every refresh period (the
-        # period restarts at each gait change). Ref: docs/spec.md §5.5.
+        # period restarts at each gait change); nothing at home, before the first gait
+        # was chosen (the network stays idle until told one). Ref: docs/spec.md §5.5.
         if self.refresh_cycles is None:
             m.d.comb += out.new_mode.eq(sel.new_mode)
         else:
             timer = Signal(range(self.refresh_cycles))
-            tick = timer == self.refresh_cycles - 1
+            tick = (timer == self.refresh_cycles - 1) & (sel.gait != Gait.HOME)
             with m.If(sel.new_mode | tick):
                 m.d.sync += timer.eq(0)
             with m.Else():

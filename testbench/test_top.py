@@ -14,6 +14,7 @@ import cocotb
 import pytest
 from amaranth.lib import data
 from cocotb.triggers import ReadOnly, Timer
+from cocotb.utils import get_sim_time
 from npod.flow.report import record_latency
 from npod.flow.verilator import Simulation
 from npod.hdl.blocks import PAPER
@@ -21,7 +22,7 @@ from npod.hdl.calibration import CALIBRATION
 from npod.hdl.pwm import Action
 from npod.hdl.top import Config, NeuroPod, StatusLayout
 from npod.testbench.bfm.pwm import PulseMonitor
-from npod.testbench.bfm.spinnlink import LinkBus, LinkSink, LinkSource, Packet
+from npod.testbench.bfm.spinnlink import EOP_WIRES, LinkBus, LinkSink, LinkSource, Packet
 from npod.testbench.cycles import now, reset, settle
 from npod.testbench.probe import Probe
 
@@ -67,21 +68,46 @@ def ends(dut, **kw):
     return mon, drv
 
 
+async def reset_and_ready(dut, drv):
+    """Reset, and wait for the receiver's ready transition (docs/spec.md §5.3)."""
+    ready = cocotb.start_soon(drv.wait_ready())
+    await reset(dut)
+    await ready
+
+
+def status(dut):
+    return StatusLayout.from_bits(int(dut.status.value))
+
+
+def with_header(key, bits):
+    """A 40-bit packet with header bits 7:2 = ``bits`` and the parity bit made right."""
+    ones = bin(key).count("1") + bin(bits).count("1")
+    return Packet(key, header=bits | (0 if ones % 2 else 1))
+
+
+def collapse(packets):
+    """The packets with repeats in a row merged (the gait refresh repeats the gait)."""
+    return [p for i, p in enumerate(packets) if i == 0 or p != packets[i - 1]]
+
+
 @cocotb.test()
 async def button_presses_leave_as_packets(dut):
     mon, drv = ends(dut, delay_ps=300_000)
     await reset(dut)
     plan = [("down", None), ("up", 0), ("up", 1), ("up", 2), ("up", None), ("down", 1),
             ("down", 0), ("down", None)]
+    gait_packet = lambda g: Packet(CONFIG.key_base | (CONFIG.gait_base + g))
     expected, got = [], []
     for pin, gait in plan:
         await press(dut, pin)
         if gait is not None:
-            expected.append(Packet(CONFIG.key_base | (CONFIG.gait_base + gait)))
+            expected.append(gait_packet(gait))
         got += mon.drain()
-        assert got == expected, (pin, gait, got)
-        if gait is not None:
-            assert int(dut.leds.value) == gait
+        assert collapse(got) == expected, (pin, gait, got)
+        if expected:
+            assert got[-1] == gait_packet(int(dut.leds.value)), "the refresh sent another gait"
+        else:
+            assert got == [], "a packet before the first gait was chosen"
     assert int(dut.leds.value) == 0 and mon.errors == []
 
 
@@ -89,10 +115,10 @@ async def button_presses_leave_as_packets(dut):
 async def every_address_moves_its_servo(dut):
     mon, drv = ends(dut)
     pulses = PulseMonitor.on(dut)
-    await reset(dut)
+    await reset_and_ready(dut, drv)
     for action, base in ((Action.FW, 0), (Action.BW, 12)):
         for a in range(base, base + 12):
-            await drv.send_now(Packet(0x00FE0000 | a))   # high key bits are SpiNNaker's
+            await drv.send_now(Packet(CONFIG.rx_key_base | a))
             await Timer(2, "us")
             await ReadOnly()
             assert command(dut, a - base) == action, f"address {a}"
@@ -104,9 +130,9 @@ async def every_address_moves_its_servo(dut):
         await Timer(45, "ms")
         for ch in range(12):
             assert pulses.widths(ch)[-2:] == [width(ch, action)] * 2, (ch, action)
-    # Unknown addresses move nothing and light the decoder's LED.
-    for a in (24, 25, 0x1234):
-        await drv.send_now(Packet(a))
+    # Unknown addresses inside the key filter move nothing and light the decoder's LED.
+    for a in (24, 25, 31):
+        await drv.send_now(Packet(CONFIG.rx_key_base | a))
     await Timer(2, "us")
     await ReadOnly()
     assert all(command(dut, c) == Action.BW for c in range(12))
@@ -118,7 +144,7 @@ async def every_address_moves_its_servo(dut):
 @cocotb.test()
 async def link_errors_light_the_status_led(dut):
     mon, drv = ends(dut)
-    await reset(dut)
+    await reset_and_ready(dut, drv)
     await ReadOnly()
     assert int(dut.status_leds.value) == 0
     await Timer(1, "ns")
@@ -133,7 +159,7 @@ async def link_errors_light_the_status_led(dut):
 async def delay_button_to_servo_command(dut):
     answer = 5                                      # SpiNNaker answers with servo 5, FW
     mon, drv = ends(dut, on_packet=lambda p: drv.send_nowait(Packet(answer)))
-    await reset(dut)
+    await reset_and_ready(dut, drv)
     accepted = []
 
     async def watch():
@@ -161,6 +187,123 @@ async def delay_button_to_servo_command(dut):
     logging.getLogger(__name__).info(f"button to servo command: {cycles} cycles")
     assert cycles <= PAPER_CYCLES, f"top takes {cycles} cycles; paper {PAPER_CYCLES}"
 
+
+
+# -- issue 10: one test per defect (each failed on the code before the fix) -------------
+
+
+async def commands_after(dut, drv, packets):
+    for p in packets:
+        await drv.send_now(p)
+    await Timer(2, "us")
+    await ReadOnly()
+    return [command(dut, c) for c in range(12)]
+
+
+@cocotb.test()
+async def defect2_early_eop_leaves_no_phantom_command(dut):
+    """An EOP after nibble 8 of a 72-bit packet (sent, or a 100 ns glitch on the two EOP
+    wires) leaves a 10-nibble tail with odd parity; its key is outside the filter."""
+    mon, drv = ends(dut)
+    await reset_and_ready(dut, drv)
+    # Tail = nibbles 8..17: header key[31:24] = 0 (multicast, no payload), key 0x00AB0003.
+    packet = Packet(0x00123456, 0x00AB0003)
+    tail = Packet.from_nibbles(packet.nibbles()[8:])
+    assert tail == Packet(0x00AB0003), "the test's packet has no valid-looking tail"
+    nib = packet.nibbles()
+    await drv.send_raw(nib[:8], extra=[EOP_WIRES], eop=False)        # an early EOP
+    await drv.send_raw(nib[8:])
+    await drv.send_raw(nib[:8], eop=False)
+    await drv.glitch(EOP_WIRES, 100_000)                              # 100 ns glitch
+    await Timer(1, "us")
+    await drv.send_raw(nib[8:])
+    await Timer(2, "us")
+    await ReadOnly()
+    assert all(command(dut, c) == Action.HOME for c in range(12)), "a phantom command"
+    assert int(status(dut).link.filtered) == 2
+    await Timer(1, "ns")
+    assert (await commands_after(dut, drv, [Packet(3)]))[3] == Action.FW, "link is stuck"
+
+
+@cocotb.test()
+async def defect6_only_normal_multicast_packets_are_taken(dut):
+    """Point-to-point, nearest-neighbour, fixed-route and emergency-routed packets are
+    dropped and counted; timestamp bits (3:2) are accepted (a router may stamp them)."""
+    mon, drv = ends(dut)
+    await reset_and_ready(dut, drv)
+    dropped = [with_header(a, h) for a, h in
+               ((0, 0b01 << 6), (1, 0b10 << 6), (2, 0b11 << 6), (3, 0b01 << 4), (4, 0b10 << 4),
+                (5, 0b11 << 4))]
+    taken = [with_header(a, t << 2) for a, t in ((6, 1), (7, 2), (8, 3))]
+    got = await commands_after(dut, drv, dropped + taken)
+    assert got == [Action.HOME] * 6 + [Action.FW] * 3 + [Action.HOME] * 3, got
+    assert int(status(dut).link.header) == 6
+    assert int(dut.status_leds.value) & 1 == 1
+
+
+@cocotb.test()
+async def defect7_keys_outside_the_filter_are_dropped(dut):
+    """A key is taken only when key & rx_key_mask == rx_key_base, as key & ~mask."""
+    mon, drv = ends(dut)
+    await reset_and_ready(dut, drv)
+    assert (CONFIG.rx_key_base, CONFIG.rx_key_mask) == (0, 0xFFFFFFE0)
+    outside = [Packet(0x00FE0003), Packet(0x80000004), Packet(0x00000025), Packet(0x10006)]
+    got = await commands_after(dut, drv, outside)
+    assert got == [Action.HOME] * 12, got
+    assert int(status(dut).link.filtered) == 4
+    await Timer(1, "ns")
+    got = await commands_after(dut, drv, [Packet(3), Packet(4)])
+    assert got[3] == got[4] == Action.FW
+    assert int(status(dut).link.filtered) == 4 and int(status(dut).decoder_errors) == 0
+
+
+async def fault_in_gait_packet(dut, mon, pin, fault):
+    """Press ``pin``; when the new gait's packet is 4 symbols out, inject ``fault``; return
+    the time (us) from the fault's end until the far end has a good packet of the LEDs'
+    gait."""
+    old = int(dut.leds.value)
+    presser = cocotb.start_soon(press(dut, pin))
+    while int(dut.leds.value) == old:
+        await Timer(100, "ns")
+    before = sum(mon.symbol_counts.values())
+    mon.drain()
+    while sum(mon.symbol_counts.values()) < before + 4:
+        await Timer(100, "ns")
+    errors = len(mon.errors)
+    await fault()
+    end = get_sim_time("us")
+    gait = Packet(CONFIG.key_base | (CONFIG.gait_base + int(dut.leds.value)))
+    while True:
+        got = await mon.recv(timeout_ps=2_000_000_000)
+        if got.packet == gait:
+            break
+    recovery = got.time_ps / 1e6 - end
+    await presser
+    return recovery, mon.errors[errors:]
+
+
+@cocotb.test()
+async def defect5_the_newest_gait_reaches_spinnaker(dut):
+    """After an ack glitch, a duplicate ack or a far-end reset in the gait packet, the
+    far end holds the LEDs' gait within 1 ms (resend and refresh, docs/spec.md §5.5)."""
+    mon, drv = ends(dut, delay_ps=1_000_000)     # a slow far end: 1 us per ack
+    await reset(dut)
+    await press(dut, "up")                       # walk
+    recoveries = {}
+    for name, pin, fault in (("far-end reset", "up", lambda: mon.reset_far_end()),
+                             ("ack glitch", "up", lambda: mon.glitch_ack(60_000)),
+                             ("duplicate ack", "down", lambda: mon.extra_ack()),
+                             ("lost ack", "down", lambda: settle_then(mon.drop_next_ack))):
+        recoveries[name] = await fault_in_gait_packet(dut, mon, pin, fault)
+        await Timer(1, "ms")
+    logging.getLogger(__name__).info(f"gait recovery after a fault (us), and the far "
+                                     f"end's errors: {recoveries}")
+    assert recoveries["far-end reset"][1], "the reset did not cost the gait packet (no test)"
+    assert max(r for r, _ in recoveries.values()) < 1000, recoveries
+
+
+async def settle_then(action):
+    action()
 
 
 @pytest.mark.report

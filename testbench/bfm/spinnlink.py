@@ -8,7 +8,11 @@ format), so that it can catch the RTL's mistakes:
 * :class:`LinkSource` -- SpiNNaker sending: puts each queued packet's symbols on the seven
   data wires, one per ack transition; it can also send raw (illegal) symbols and glitches;
 * :class:`LinkSink` -- SpiNNaker receiving: decodes the wires, answers each symbol with
-  one ack transition after a configurable delay (with jitter), and queues the packets.
+  one ack transition after a configurable delay (with jitter), and queues the packets;
+  a test can make it lose, duplicate or glitch an ack, or reset;
+* :class:`PredictiveSource` -- an open-loop sender of its own clock that sends a window
+  of symbols ahead of their acks, one every 2 of its cycles (spI/O's predictive sender,
+  from its description).
 
 The wire and ack levels are the state of the cable, which outlives any model: a model
 starts from the levels it finds. The FPGA's reset does not reset SpiNNaker, so these
@@ -18,6 +22,7 @@ models have no reset input.
 from collections import Counter
 from dataclasses import dataclass
 
+import cocotb
 from cocotb.queue import Queue
 from cocotb.triggers import Event, Timer, with_timeout
 from cocotb.utils import get_sim_time
@@ -26,7 +31,7 @@ from ...hdl.spinnlink import PacketLayout
 from .base import Bus, Model
 
 __all__ = ["SYMBOL_WIRES", "EOP_WIRES", "LinkBus", "Packet", "LinkSource", "LinkSink",
-           "random_packet", "jitter"]
+           "PredictiveSource", "random_packet", "jitter"]
 
 #: Wires 6..0 toggled by each data symbol (docs/spec.md §5.2).
 SYMBOL_WIRES = {
@@ -291,6 +296,7 @@ class LinkSink(Model):
         self.symbol_counts = Counter()
         self.acks = 0
         self.good = 0
+        self.drop_acks = 0
         self._nibbles = []
         self._queue = Queue()
         self._ended = Event()
@@ -305,6 +311,31 @@ class LinkSink(Model):
 
     def resume(self):
         self._resume.set()
+
+    # -- faults a test injects ----------------------------------------------------
+
+    def drop_next_ack(self, n=1):
+        """Do not make the next ``n`` ack transitions (acks lost on the cable)."""
+        self.drop_acks += n
+
+    async def extra_ack(self):
+        """One ack transition no symbol asked for (a duplicate ack)."""
+        self._level ^= 1
+        self.bus.ack.value = self._level
+
+    async def glitch_ack(self, width_ps):
+        """Pulse the ack wire for ``width_ps`` and put it back (two transitions)."""
+        self.bus.ack.value = self._level ^ 1
+        await Timer(width_ps, "ps")
+        self.bus.ack.value = self._level
+
+    async def reset_far_end(self, ready=True):
+        """SpiNNaker's receiver resets: the partial packet is forgotten, the wires as they
+        are now are its state, and (``ready``) it makes the ready transition."""
+        self._nibbles = []
+        self._reset_wires = True
+        if ready:
+            await self.extra_ack()
 
     async def recv(self, timeout_ps=None):
         """The next good packet, as :class:`Received` (waits for it)."""
@@ -339,7 +370,11 @@ class LinkSink(Model):
         await Timer(1, "ps")
         last = int(bus.data.value)
         fresh = True
+        self._reset_wires = False
         while True:
+            if self._reset_wires:
+                self._reset_wires = False
+                last = int(bus.data.value)
             now = int(bus.data.value)     # wires that moved while this end was busy count
             diff = now ^ last
             if _ones(diff) < 2:
@@ -375,12 +410,103 @@ class LinkSink(Model):
             if delay:
                 await Timer(delay, "ps")
             fresh = False
-            self._level ^= 1
-            bus.ack.value = self._level
-            self.acks += 1
+            if self.drop_acks:            # the ack is lost (a fault injected by a test)
+                self.drop_acks -= 1
+            else:
+                self._level ^= 1
+                bus.ack.value = self._level
+                self.acks += 1
             if ended:                     # a packet counts as arrived once acked
                 await Timer(1, "ps")      # (and the ack written, even if the test ends)
                 self._ended.set()
+
+
+class PredictiveSource(Model):
+    """An open-loop ("predictive") sender of its own clock (docs/spec.md §5.3).
+
+    Written from the description of spI/O's predictive sender, not from its code: it waits
+    for the receiver's ready transition, then puts one symbol on the wires every 2 of its
+    clock cycles as long as fewer than ``window`` symbols wait for their acks; it samples
+    the ack wire once per cycle of its clock and counts each change as one ack.
+
+    Parameters
+    ----------
+    bus : LinkBus
+    period_ps : int
+        Its clock period (the receiver's, or a slower one).
+    window : int
+        Symbols it may send ahead of their acks.
+    skew_ps : int
+        Delay of the second wire of each symbol.
+    wait_ready : bool
+        Wait for the ready transition before the first symbol.
+
+    Members
+    -------
+    outstanding : int
+        Symbols sent and not yet acked.
+    stalled : bool
+        The window was full for longer than ``stall_ps`` (the receiver stopped acking).
+    """
+
+    def __init__(self, bus, period_ps, *, window=4, skew_ps=0, wait_ready=True,
+                 stall_ps=100_000_000):
+        self.bus, self.period_ps, self.window = bus, period_ps, window
+        self.skew_ps, self.wait_ready, self.stall_ps = skew_ps, wait_ready, stall_ps
+        self.wires = int(bus.data.value)
+        self.outstanding = 0
+        self.stalled = False
+        self.symbols_sent = 0
+        self._symbols = []
+        super().__init__()
+
+    def send_nowait(self, packet):
+        self._symbols += [SYMBOL_WIRES[n] for n in packet.nibbles()] + [EOP_WIRES]
+        self._idle.clear()
+
+    async def wait(self, timeout_ps=1_000_000_000):
+        """Wait until every queued symbol is sent and acked."""
+        waited = 0
+        while self._symbols or self.outstanding:
+            await Timer(self.period_ps * 16, "ps")
+            waited += self.period_ps * 16
+            if waited > timeout_ps:
+                raise TimeoutError(f"{len(self._symbols)} symbols unsent, "
+                                   f"{self.outstanding} unacked")
+
+    async def _wire(self, mask):
+        bits = [1 << i for i in range(7) if mask >> i & 1]
+        self.wires ^= bits[0]
+        if self.skew_ps:
+            self.bus.data.value = self.wires
+            await Timer(self.skew_ps, "ps")
+        for b in bits[1:]:
+            self.wires ^= b
+        self.bus.data.value = self.wires
+
+    async def _run(self):
+        ack = int(self.bus.ack.value)
+        if self.wait_ready:
+            await self.bus.ack.value_change
+            await Timer(self.period_ps, "ps")
+            ack = int(self.bus.ack.value)
+        phase, full_for = 0, 0
+        while True:
+            await Timer(self.period_ps, "ps")
+            now = int(self.bus.ack.value)
+            if now != ack:
+                ack = now
+                self.outstanding = max(0, self.outstanding - 1)
+            phase ^= 1
+            if self.outstanding >= self.window:
+                full_for += self.period_ps
+                self.stalled |= full_for > self.stall_ps
+                continue
+            full_for = 0
+            if phase and self._symbols:
+                self.outstanding += 1
+                self.symbols_sent += 1
+                cocotb.start_soon(self._wire(self._symbols.pop(0)))
 
 
 def random_packet(rng, payload_share=0.5):
