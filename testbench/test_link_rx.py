@@ -4,11 +4,12 @@ Configurations: the robot's 48 MHz clock and 100 MHz (the lone-wire timeout is a
 it must not change), lone-wire timeout 10 us (the default).
 """
 
+import logging
 import random
 
 import cocotb
 import pytest
-from cocotb.triggers import ReadOnly, Timer
+from cocotb.triggers import FallingEdge, ReadOnly, Timer
 from npod.flow.verilator import Simulation, config
 from npod.hdl.spinnlink import PacketLayout, Receiver
 from npod.hdl.top import Config
@@ -176,6 +177,128 @@ async def reset_mid_packet_drops_only_that_packet(dut):
     await Timer(1, "us")
     assert sink.got == [Packet(0xAAAA)]
     assert await counters(dut) == (0, 1, 0)
+
+
+# -- issue 10: one test per defect (each failed on the code before the fix) -------------
+
+
+async def try_send(coro, within_ps):
+    """True if ``coro`` (a send that waits for acks) finishes within ``within_ps``."""
+    task = cocotb.start_soon(coro)
+    await Timer(within_ps, "ps")
+    done = task.done()
+    if not done:
+        task.cancel()
+    return done
+
+
+@cocotb.test()
+async def defect1_reset_never_leaves_an_eop_unacked(dut):
+    """A reset at any cycle after an EOP -- the packet taken or still held back -- leaves
+    no EOP unacked: the ready transition acks it (docs/spec.md §5.3)."""
+    period = config()["period_ps"]
+    stuck = []
+    for ready in (1, 0):
+        for offset in range(32):
+            drv = LinkSource(LinkBus.from_prefix(dut, "link"), ack_timeout_ps=4_000_000)
+            sink = Packets(dut)
+            await reset_and_ready(dut, drv)
+            await settle(dut)
+            dut.packets__ready.value = ready
+            if not ready:                          # fill the output: this EOP is held
+                await drv.send_now(Packet(0x1111))
+            nib = Packet(0x2222).nibbles()
+            await drv.send_raw(nib, eop=False)
+            eop = cocotb.start_soon(drv.send_symbol(EOP_WIRES))
+            if offset:
+                await Timer(offset * period, "ps")
+            await reset(dut)
+            await Timer(1, "us")
+            if not eop.done():
+                stuck.append((ready, offset))
+                eop.cancel()
+            drv.kill()
+            sink.sink.kill()
+            dut.packets__ready.value = 1
+            await Timer(20 * period, "ps")
+    assert stuck == [], f"EOP never acked after a reset at (ready, offset) {stuck}"
+
+
+@cocotb.test()
+async def defect3_glitches_of_clocks_cost_at_most_their_packet(dut):
+    """2- and 3-wire glitches lasting 2-4 clocks inside packets: the link keeps acking, and
+    each glitch costs at most the packet it hit."""
+    rng = random.Random(config()["seed"] + 3)
+    period = config()["period_ps"]
+    drv, sink = await start(dut, ack_timeout_ps=50_000_000)
+    sent, lost, stalls = 0, 0, 0
+    for trial in range(60):
+        p = random_packet(rng)
+        n_wires = 2 if trial % 2 else 3
+        wires = sum(1 << w for w in rng.sample(range(7), n_wires))
+        send = cocotb.start_soon(drv.send_now(p))
+        await Timer(rng.randint(1, 8) * 7 * period + rng.randint(0, period), "ps")
+        await drv.glitch(wires, rng.randint(2, 4) * period)
+        try:
+            await send
+        except Exception:
+            stalls += 1
+            break
+        await Timer(2, "us")                   # the next packet after a pause
+        follow = random_packet(rng)
+        await drv.send_now(follow)
+        await Timer(1, "us")
+        got = sink.got
+        sent += 2
+        lost += 2 - len(got)
+        assert follow in got, f"trial {trial}: the packet after the glitch was lost"
+        assert all(g in (p, follow) for g in got), f"trial {trial}: a phantom packet {got}"
+    assert stalls == 0, "the link stopped acking"
+    assert lost <= 60, lost
+
+
+async def consume(dut, rng, share, got):
+    """A consumer that is ready in ``share`` of the cycles (drawn each cycle): records the
+    packets it takes."""
+    while True:
+        await FallingEdge(dut.clk)
+        dut.packets__ready.value = int(rng.random() < share)
+        await ReadOnly()
+        if int(dut.packets__valid.value) and int(dut.packets__ready.value):
+            got.append(Packet.from_stream(dut.packets__payload.value))
+
+
+@cocotb.test()
+async def second_buffer_takes_a_predictive_sender(dut):
+    """spI/O's open-loop sender (a window of 4 symbols, one every 2 of its cycles) at equal
+    clocks and slower, with wire skew, against a consumer that back-pressures."""
+    from npod.testbench.bfm.spinnlink import PredictiveSource
+    rng = random.Random(config()["seed"] + 4)
+    period = config()["period_ps"]
+    results = {}
+    for ratio, skew in ((1.0, 0), (1.0, 0.25), (1.5, 0), (1.5, 0.25), (2.0, 0.5)):
+        src = PredictiveSource(LinkBus.from_prefix(dut, "link"), round(period * ratio),
+                               skew_ps=round(period * skew), window=4)
+        await reset(dut)
+        sent = [random_packet(rng) for _ in range(40)]
+        for p in sent:
+            src.send_nowait(p)
+        got = []
+        bp = cocotb.start_soon(consume(dut, rng, 0.3, got))
+        try:
+            await src.wait(timeout_ps=200_000_000)
+            ok = True
+        except TimeoutError:
+            ok = False
+        await Timer(2, "us")
+        bp.cancel()
+        results[(ratio, skew)] = (ok, len(got), got == sent)
+        src.kill()
+        await settle(dut)
+        dut.packets__ready.value = 1
+        await Timer(2, "us")
+    logging.getLogger(__name__).info(f"predictive sender (clock ratio, skew): {results}")
+    assert all(r == (True, 40, True) for r in results.values()), results
 
 
 @pytest.mark.parametrize("clk_hz", [ROBOT_HZ, 100e6])
