@@ -10,7 +10,7 @@ import re
 
 import cocotb
 import pytest
-from cocotb.triggers import ReadOnly, Timer
+from cocotb.triggers import ReadOnly, Timer, with_timeout
 from npod.flow.verilator import Simulation, config
 from npod.hdl import spinnlink
 from npod.hdl.spinnlink import Transmitter
@@ -117,6 +117,78 @@ async def reset_mid_packet_resynchronises_the_far_end(dut):
     assert mon.illegal == [], "the reset put an illegal transition on the wires"
     assert len(mon.errors) == 1 and mon.errors[0].startswith("framing"), mon.errors
     assert mon.drain() == [Packet(0x600DF00D)]
+
+
+# -- issue 10: one test per defect (each failed on the code before the fix) -------------
+
+
+@cocotb.test()
+async def defect4_a_lost_ack_is_recovered(dut):
+    """A lost ack: after the timeout the transmitter sends an EOP (the far end drops the
+    partial packet) and the packet again; the next packets follow."""
+    mon = monitor(dut, delay_ps=200_000)
+    src = source(dut)
+    await reset(dut)
+    sent = [Packet(0xA5A5A5A5, 0x5A5A5A5A), Packet(0x12345678), Packet(0x9ABCDEF0)]
+    await src.send(sent[0].to_stream())
+    while sum(mon.symbol_counts.values()) < 5:
+        await Timer(100, "ns")
+    mon.drop_next_ack()
+    for p in sent[1:]:
+        await src.send(p.to_stream())
+    await with_timeout(mon.wait_packets(4), 200, "us")     # timeout 100 us + the packets
+    assert mon.drain() == sent
+    assert len(mon.errors) == 1 and mon.errors[0].startswith("framing"), mon.errors
+    await ReadOnly()
+    assert int(dut.timeouts.value) == 1 and int(dut.timeout.value) == 0
+
+
+@cocotb.test()
+async def defect4_a_reset_frees_a_waiting_transmitter(dut):
+    """A reset while the transmitter waits for a lost ack frees it at once: it sends an
+    EOP (the far end drops the partial packet), then the next packet, long before the
+    ack timeout."""
+    mon = monitor(dut, delay_ps=200_000)
+    src = source(dut)
+    await reset(dut)
+    await src.send(Packet(0x0F0F0F0F).to_stream())
+    while sum(mon.symbol_counts.values()) < 4:
+        await Timer(100, "ns")
+    mon.drop_next_ack()
+    await Timer(10, "us")                        # waiting for the lost ack
+    await reset(dut)
+    await src.send(Packet(0x600DF00D).to_stream())
+    await with_timeout(mon.wait_packets(2), 40, "us")      # well before the 100 us timeout
+    assert mon.drain() == [Packet(0x600DF00D)]
+    assert len(mon.errors) == 1 and mon.errors[0].startswith("framing"), mon.errors
+
+
+@cocotb.test()
+async def ready_transition_is_not_an_ack(dut):
+    """A far end that makes a ready transition (after its reset) whenever it likes --
+    before the first symbol, or just after it -- is not taken for a symbol's ack; one
+    that makes none needs nothing."""
+    period = config()["period_ps"]
+    for offset in (None, 0, 1, 2, 3, 50):
+        mon = monitor(dut, delay_ps=2_000_000)   # its real acks come 2 us after a symbol
+        src = source(dut)
+        await reset(dut)
+        await Timer(1, "us")
+        await settle(dut)
+        await src.send(Packet(0x13579BDF).to_stream())
+        if offset is not None:
+            if offset:
+                await Timer(offset * period, "ps")
+            await mon.extra_ack()                # the ready transition
+        await with_timeout(mon.wait_packets(1), 100, "us")
+        assert mon.drain() == [Packet(0x13579BDF)] and mon.errors == [], (offset, mon.errors)
+        if offset is None or offset < 2:
+            await ReadOnly()
+            assert int(dut.timeouts.value) == 0, offset
+            await Timer(1, "ns")
+        mon.kill()
+        src.kill()
+        await Timer(10, "us")
 
 
 @pytest.mark.parametrize("clk_hz", [ROBOT_HZ, 100e6])

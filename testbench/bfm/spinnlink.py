@@ -158,6 +158,7 @@ class LinkSource(Model):
         self.bus = bus
         self.skew_ps, self.gap_ps, self.ack_timeout_ps = skew_ps, gap_ps, ack_timeout_ps
         self.wires = int(bus.data.value)     # the wires' state outlives any model
+        self._glitch = 0
         self.symbols_sent = 0
         self.packets_sent = 0
         self._queue = Queue()
@@ -208,13 +209,13 @@ class LinkSource(Model):
         bits = [1 << i for i in range(7) if mask >> i & 1]
         if self.skew_ps and len(bits) > 1:
             self.wires ^= bits[0]
-            self.bus.data.value = self.wires
+            self.bus.data.value = self.wires ^ self._glitch
             await Timer(self.skew_ps, "ps")
             for b in bits[1:]:
                 self.wires ^= b
         else:
             self.wires ^= mask
-        self.bus.data.value = self.wires
+        self.bus.data.value = self.wires ^ self._glitch
 
     async def send_symbol(self, mask, *, expect_ack=True):
         """Toggle the wires in ``mask`` and wait for the ack transition."""
@@ -247,10 +248,13 @@ class LinkSource(Model):
             await self.send_symbol(EOP_WIRES)
 
     async def glitch(self, wires, width_ps):
-        """Pulse ``wires`` and put them back after ``width_ps``: no symbol, no ack."""
-        self.bus.data.value = self.wires ^ wires
+        """Pulse ``wires`` and put them back after ``width_ps``: no symbol, no ack. The
+        pulse is on top of the wires (a symbol sent meanwhile still moves them)."""
+        self._glitch ^= wires
+        self.bus.data.value = self.wires ^ self._glitch
         await Timer(width_ps, "ps")
-        self.bus.data.value = self.wires
+        self._glitch ^= wires
+        self.bus.data.value = self.wires ^ self._glitch
 
 
 @dataclass(frozen=True)
