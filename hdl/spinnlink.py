@@ -244,6 +244,11 @@ class Receiver(wiring.Component):
     exactly two changed wires of the code table give a nibble or EOP; anything else is
     an illegal symbol. A wire that changed alone for longer than ``timeout_s`` is taken
     as the current state (an illegal symbol). Every symbol is acked with one transition.
+    A packet begun and followed by no symbol for ``timeout_s`` (a sender sends a
+    packet's symbols back to back: its EOP was lost in a fault, or it waits for an ack
+    that a fault lost) is dropped as a framing error and answered with one ack
+    transition, which a sender waiting for a lost ack takes and one that is not waiting
+    absorbs.
 
     Reset (Ref: docs/spec.md §5.3). Leaving reset, the receiver waits 3 cycles (its
     synchroniser and filter then show the wires as they are), takes that state as the
@@ -270,14 +275,16 @@ class Receiver(wiring.Component):
 
     Interface for a formal harness: ``link.ack`` toggles only at a symbol taken (at the
     edge that takes it), at the edge where a held-back EOP's packet moves to the output,
-    and once at the edge that ends the 3 cycles after reset; ``packets`` follows the
+    once at the edge that ends the 3 cycles after reset, and once after ``timeout_s`` of
+    silence inside a packet; ``packets`` follows the
     stream rules (payload stable while valid and not ready).
 
     Parameters
     ----------
     clk_hz : float
     timeout_s : float
-        How long a lone changed wire may wait for its partner (default 10 us).
+        How long a lone changed wire may wait for its partner, and a begun packet for its
+        next symbol (default 10 us).
     key_base, key_mask : int
         The key filter (default 0, 0: every key passes).
 
@@ -346,21 +353,25 @@ class Receiver(wiring.Component):
         out = self.packets
         taken = out.valid & out.ready
 
-        # A lone changed wire for too long.
-        lone = Signal(range(self.timeout_cycles + 1))
-        stuck = lone == self.timeout_cycles
-        with m.If((ones == 1) & ~done & ~stuck & (starting == 0)):
-            m.d.sync += lone.eq(lone + 1)
-        with m.Else():
-            m.d.sync += lone.eq(0)
-
-        take = (starting == 0) & ~done & ((ones >= 2) | stuck)
-
         index = Signal(range(19))
         nibbles = Signal(72)
         parity = Signal()
         bad = Signal()                         # an illegal symbol (already counted)
         long = Signal()                        # more than 18 nibbles
+        inside = (index != 0) | bad | long     # a packet was begun
+
+        # Something waits for too long: a lone changed wire (taken as an illegal symbol),
+        # or a packet begun and no symbol since (its EOP was lost in a fault, or the far
+        # end waits for an ack it lost): the packet is dropped and one ack transition made.
+        wait = Signal(range(self.timeout_cycles + 1))
+        expired = wait == self.timeout_cycles
+        stuck = expired & (ones == 1)
+        silence = expired & (ones == 0) & inside
+        take = (starting == 0) & ~done & ((ones >= 2) | stuck)
+        with m.If(take | silence | done | (starting != 0) | ((ones == 0) & ~inside)):
+            m.d.sync += wait.eq(0)
+        with m.Elif(~expired):
+            m.d.sync += wait.eq(wait + 1)
         flag = nibbles[1]
         key = nibbles[8:40]
 
@@ -408,6 +419,10 @@ class Receiver(wiring.Component):
             with m.Else():
                 m.d.sync += [ack.eq(~ack), bad.eq(1)]
                 _saturating_inc(m, self.symbol_errors, 1)
+        with m.If(silence & ~take):
+            restart()
+            m.d.sync += ack.eq(~ack)
+            _saturating_inc(m, self.framing_errors, 1)
         with m.If(done & taken):
             deliver()
             m.d.sync += [done.eq(0), ack.eq(~ack)]

@@ -182,6 +182,23 @@ async def reset_mid_packet_drops_only_that_packet(dut):
 # -- issue 10: one test per defect (each failed on the code before the fix) -------------
 
 
+@cocotb.test()
+async def one_ready_transition_after_reset(dut):
+    """Leaving reset the receiver makes exactly one ack transition (docs/spec.md §5.3),
+    within 4 cycles of the reset's end, and none at all while the wires are still."""
+    period = config()["period_ps"]
+    for _ in range(3):
+        await settle(dut)
+        before = int(dut.link__ack.value)
+        await reset(dut)
+        await Timer(4 * period, "ps")
+        await ReadOnly()
+        assert int(dut.link__ack.value) == before ^ 1, "no ready transition"
+        await Timer(2, "us")
+        assert int(dut.link__ack.value) == before ^ 1, "more than one transition"
+        await Timer(1, "ns")
+
+
 async def try_send(coro, within_ps):
     """True if ``coro`` (a send that waits for acks) finishes within ``within_ps``."""
     task = cocotb.start_soon(coro)
@@ -227,11 +244,12 @@ async def defect1_reset_never_leaves_an_eop_unacked(dut):
 @cocotb.test()
 async def defect3_glitches_of_clocks_cost_at_most_their_packet(dut):
     """2- and 3-wire glitches lasting 2-4 clocks inside packets: the link keeps acking, and
-    each glitch costs at most the packet it hit."""
+    each glitch costs at most the packet it hit, and the next packet after a pause of the
+    receiver's timeout is delivered."""
     rng = random.Random(config()["seed"] + 3)
     period = config()["period_ps"]
     drv, sink = await start(dut, ack_timeout_ps=50_000_000)
-    sent, lost, stalls = 0, 0, 0
+    sent, lost, stalls, phantoms = 0, 0, 0, 0
     for trial in range(60):
         p = random_packet(rng)
         n_wires = 2 if trial % 2 else 3
@@ -244,16 +262,23 @@ async def defect3_glitches_of_clocks_cost_at_most_their_packet(dut):
         except Exception:
             stalls += 1
             break
-        await Timer(2, "us")                   # the next packet after a pause
+        await Timer(12, "us")                  # the next packet after a pause longer
+        # than the receiver's timeout (a glitch that hid an EOP is resolved by then)
         follow = random_packet(rng)
         await drv.send_now(follow)
         await Timer(1, "us")
         got = sink.got
         sent += 2
-        lost += 2 - len(got)
+        lost += (p not in got) + (follow not in got)
         assert follow in got, f"trial {trial}: the packet after the glitch was lost"
-        assert all(g in (p, follow) for g in got), f"trial {trial}: a phantom packet {got}"
+        assert got.count(follow) == 1 and got.count(p) <= 1, f"trial {trial}: {got}"
+        phantoms += len([g for g in got if g not in (p, follow)])
     assert stalls == 0, "the link stopped acking"
+    # A glitch that adds and cancels symbols can leave a packet of the right length whose
+    # parity is odd by chance: without a CRC no receiver can tell; the top's key filter
+    # and header check drop those (test_top's defect 2, 6 and 7 tests).
+    dut._log.info(f"60 glitches: {lost} packets lost, {phantoms} "
+                                     f"packets made of glitches (no key filter here)")
     assert lost <= 60, lost
 
 
@@ -297,7 +322,7 @@ async def second_buffer_takes_a_predictive_sender(dut):
         await settle(dut)
         dut.packets__ready.value = 1
         await Timer(2, "us")
-    logging.getLogger(__name__).info(f"predictive sender (clock ratio, skew): {results}")
+    dut._log.info(f"predictive sender (clock ratio, skew): {results}")
     assert all(r == (True, 40, True) for r in results.values()), results
 
 

@@ -296,7 +296,7 @@ async def defect5_the_newest_gait_reaches_spinnaker(dut):
                              ("lost ack", "down", lambda: settle_then(mon.drop_next_ack))):
         recoveries[name] = await fault_in_gait_packet(dut, mon, pin, fault)
         await Timer(1, "ms")
-    logging.getLogger(__name__).info(f"gait recovery after a fault (us), and the far "
+    dut._log.info(f"gait recovery after a fault (us), and the far "
                                      f"end's errors: {recoveries}")
     assert recoveries["far-end reset"][1], "the reset did not cost the gait packet (no test)"
     assert max(r for r, _ in recoveries.values()) < 1000, recoveries

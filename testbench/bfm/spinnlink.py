@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import cocotb
 from cocotb.queue import Queue
-from cocotb.triggers import Event, Timer, with_timeout
+from cocotb.triggers import Event, SimTimeoutError, Timer, with_timeout
 from cocotb.utils import get_sim_time
 
 from ...hdl.spinnlink import PacketLayout
@@ -229,8 +229,13 @@ class LinkSource(Model):
             await Timer(gap, "ps")
 
     async def wait_ready(self, timeout_ps=1_000_000):
-        """Wait for the receiver's ready transition (after its reset; docs/spec.md §5.3)."""
-        await with_timeout(self.bus.ack.value_change, timeout_ps, "ps")
+        """Wait up to ``timeout_ps`` for the receiver's ready transition (after its reset;
+        docs/spec.md §5.3); return whether it came (a receiver may make none)."""
+        try:
+            await with_timeout(self.bus.ack.value_change, timeout_ps, "ps")
+            return True
+        except SimTimeoutError:
+            return False
 
     async def send_now(self, packet):
         """Send one packet at once, past the queue: its nibbles, then EOP."""
