@@ -4,7 +4,6 @@ Configurations: the robot's 48 MHz clock and 100 MHz (the lone-wire timeout is a
 it must not change), lone-wire timeout 10 us (the default).
 """
 
-import logging
 import random
 
 import cocotb
