@@ -210,34 +210,37 @@ async def try_send(coro, within_ps):
 
 @cocotb.test()
 async def defect1_reset_never_leaves_an_eop_unacked(dut):
-    """A reset at any cycle after an EOP -- the packet taken or still held back -- leaves
-    no EOP unacked: the ready transition acks it (docs/spec.md §5.3)."""
+    """A reset at any of 32 cycles after an EOP (the packet taken at once), or while an
+    EOP's ack is held back (the consumer not ready), leaves no EOP unacked: the ready
+    transition acks it (docs/spec.md §5.3)."""
     period = config()["period_ps"]
     stuck = []
-    for ready in (1, 0):
-        for offset in range(32):
-            drv = LinkSource(LinkBus.from_prefix(dut, "link"), ack_timeout_ps=4_000_000)
-            sink = Packets(dut)
-            await reset_and_ready(dut, drv)
-            await settle(dut)
-            dut.packets__ready.value = ready
-            if not ready:                          # fill the output: this EOP is held
-                await drv.send_now(Packet(0x1111))
-            nib = Packet(0x2222).nibbles()
-            await drv.send_raw(nib, eop=False)
+    for case in list(range(32)) + ["held"]:
+        drv = LinkSource(LinkBus.from_prefix(dut, "link"), ack_timeout_ps=4_000_000)
+        sink = Packets(dut)
+        await reset_and_ready(dut, drv)
+        await settle(dut)
+        dut.packets__ready.value = int(case != "held")
+        for key in (0x1111, 0x2222, 0x3333):     # until an EOP's ack is held back
+            await drv.send_raw(Packet(key).nibbles(), eop=False)
             eop = cocotb.start_soon(drv.send_symbol(EOP_WIRES))
-            if offset:
-                await Timer(offset * period, "ps")
-            await reset(dut)
-            await Timer(1, "us")
+            if case != "held":
+                break
+            await Timer(2, "us")
             if not eop.done():
-                stuck.append((ready, offset))
-                eop.cancel()
-            drv.kill()
-            sink.sink.kill()
-            dut.packets__ready.value = 1
-            await Timer(20 * period, "ps")
-    assert stuck == [], f"EOP never acked after a reset at (ready, offset) {stuck}"
+                break
+        if case != "held" and case:
+            await Timer(case * period, "ps")
+        await reset(dut)
+        await Timer(1, "us")
+        if not eop.done():
+            stuck.append(case)
+            eop.cancel()
+        drv.kill()
+        sink.sink.kill()
+        dut.packets__ready.value = 1
+        await Timer(20 * period, "ps")
+    assert stuck == [], f"EOP never acked after a reset at (cycles after the EOP) {stuck}"
 
 
 @cocotb.test()

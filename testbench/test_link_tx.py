@@ -122,6 +122,15 @@ async def reset_mid_packet_resynchronises_the_far_end(dut):
 # -- issue 10: one test per defect (each failed on the code before the fix) -------------
 
 
+async def symbols_out(mon, n, timeout_us=100):
+    """Wait until the far end has seen ``n`` symbols (fail after ``timeout_us``)."""
+    for _ in range(timeout_us * 10):
+        if sum(mon.symbol_counts.values()) >= n:
+            return
+        await Timer(100, "ns")
+    raise AssertionError(f"the transmitter sent fewer than {n} symbols in {timeout_us} us")
+
+
 @cocotb.test()
 async def defect4_a_lost_ack_is_recovered(dut):
     """A lost ack: after the timeout the transmitter sends an EOP (the far end drops the
@@ -131,8 +140,7 @@ async def defect4_a_lost_ack_is_recovered(dut):
     await reset(dut)
     sent = [Packet(0xA5A5A5A5, 0x5A5A5A5A), Packet(0x12345678), Packet(0x9ABCDEF0)]
     await src.send(sent[0].to_stream())
-    while sum(mon.symbol_counts.values()) < 5:
-        await Timer(100, "ns")
+    await symbols_out(mon, 5)
     mon.drop_next_ack()
     for p in sent[1:]:
         await src.send(p.to_stream())
@@ -152,8 +160,7 @@ async def defect4_a_reset_frees_a_waiting_transmitter(dut):
     src = source(dut)
     await reset(dut)
     await src.send(Packet(0x0F0F0F0F).to_stream())
-    while sum(mon.symbol_counts.values()) < 4:
-        await Timer(100, "ns")
+    await symbols_out(mon, 4)
     mon.drop_next_ack()
     await Timer(10, "us")                        # waiting for the lost ack
     await reset(dut)

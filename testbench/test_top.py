@@ -267,8 +267,12 @@ async def fault_in_gait_packet(dut, mon, pin, fault):
         await Timer(100, "ns")
     before = sum(mon.symbol_counts.values())
     mon.drain()
-    while sum(mon.symbol_counts.values()) < before + 4:
+    for _ in range(1000):
+        if sum(mon.symbol_counts.values()) >= before + 4:
+            break
         await Timer(100, "ns")
+    else:
+        raise AssertionError("the gait packet did not leave")
     errors = len(mon.errors)
     await fault()
     end = get_sim_time("us")
