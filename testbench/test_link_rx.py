@@ -4,6 +4,7 @@ Configurations: the robot's 48 MHz clock and 100 MHz (the lone-wire timeout is a
 it must not change), lone-wire timeout 10 us (the default).
 """
 
+import json
 import random
 
 import cocotb
@@ -23,6 +24,8 @@ from npod.testbench.bfm.spinnlink import (
 )
 from npod.testbench.bfm.stream import StreamSink
 from npod.testbench.cycles import reset, settle
+
+from npod import paths
 
 ROBOT_HZ = Config().clk_hz
 
@@ -303,7 +306,11 @@ async def second_buffer_takes_a_predictive_sender(dut):
     rng = random.Random(config()["seed"] + 4)
     period = config()["period_ps"]
     results = {}
-    for ratio, skew in ((1.0, 0), (1.0, 0.25), (1.5, 0), (1.5, 0.25), (2.0, 0.5)):
+    cases = [(1.0, 0, 0.3), (1.0, 0.25, 0.3), (1.5, 0, 0.3), (1.5, 0.25, 0.3), (2.0, 0.5, 0.3)]
+    # Measured, not required: a consumer ready in 1 % of the cycles holds EOPs back long
+    # enough for the sender's window to run past them (docs/spec.md §5.5).
+    heavy = [(1.0, 0, 0.01), (1.5, 0, 0.01), (1.0, 0.4, 0.3), (0.8, 0, 0.3)]
+    for ratio, skew, share in cases + heavy:
         src = PredictiveSource(LinkBus.from_prefix(dut, "link"), round(period * ratio),
                                skew_ps=round(period * skew), window=4)
         await reset(dut)
@@ -311,7 +318,7 @@ async def second_buffer_takes_a_predictive_sender(dut):
         for p in sent:
             src.send_nowait(p)
         got = []
-        bp = cocotb.start_soon(consume(dut, rng, 0.3, got))
+        bp = cocotb.start_soon(consume(dut, rng, share, got))
         try:
             await src.wait(timeout_ps=200_000_000)
             ok = True
@@ -319,13 +326,19 @@ async def second_buffer_takes_a_predictive_sender(dut):
             ok = False
         await Timer(2, "us")
         bp.cancel()
-        results[(ratio, skew)] = (ok, len(got), got == sent)
+        results[(ratio, skew, share)] = (ok, len(got), got == sent)
         src.kill()
         await settle(dut)
         dut.packets__ready.value = 1
         await Timer(2, "us")
-    dut._log.info(f"predictive sender (clock ratio, skew): {results}")
-    assert all(r == (True, 40, True) for r in results.values()), results
+    dut._log.info(f"predictive sender (clock ratio, skew, ready share): {results}")
+    out = paths.build_dir("report", "link")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "predictive.json").write_text(json.dumps(
+        [{"sender_period_ratio": r, "skew_of_period": k, "ready_share": sh,
+          "finished": v[0], "packets_of_40": v[1], "all_in_order": v[2]}
+         for (r, k, sh), v in results.items()], indent=2) + "\n")
+    assert all(results[c] == (True, 40, True) for c in cases), results
 
 
 @pytest.mark.parametrize("clk_hz", [ROBOT_HZ, 100e6])
