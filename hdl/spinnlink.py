@@ -90,7 +90,8 @@ class Transmitter(wiring.Component):
     * Recovery. If no ack comes within ``timeout_s`` of a symbol, ``timeout`` rises and
       ``timeouts`` counts it; the ack is taken as it is, an EOP is sent so that the far
       end drops the partial packet, and once that EOP is acked the ack wire must stay
-      quiet for ``quiet`` cycles (any late transition restarts the wait and is absorbed);
+      quiet for ``quiet_cycles`` (1/16 of the timeout, at least 16 cycles; any late
+      transition restarts the wait and is absorbed);
       then the whole packet is sent again. An EOP that is itself overdue is not retried:
       the wires stay as they are, ``timeout`` stays high, and the first ack transition
       (a far end that wakes up, or its ready transition after a reset) resumes it.
@@ -123,7 +124,8 @@ class Transmitter(wiring.Component):
         self.timeout_cycles = _timeout_cycles(clk_hz, timeout_s)
         # Quiet time before a resend: late acks of a slow far end are absorbed, not taken
         # for the resent packet's (1/16 of the timeout, at least 16 cycles).
-        self.quiet_cycles = max(16, self.timeout_cycles // 16)
+        # (The timeout's counter times it, so it is at most the timeout.)
+        self.quiet_cycles = min(self.timeout_cycles, max(16, self.timeout_cycles // 16))
         super().__init__({
             "packets": In(stream.Signature(PacketLayout)),
             "link": Out(Link),
@@ -145,7 +147,7 @@ class Transmitter(wiring.Component):
         blind = Signal(range(3), init=2)       # cycles left in which acks are absorbed
         waiting = Signal()                     # a symbol is out, its ack not yet seen
         recovering = Signal()                  # the recovery EOP is out
-        quiet = Signal(range(self.quiet_cycles + 1))   # cycles left before a resend
+        quiet = Signal()                       # the quiet wait before a resend
 
         ack_now = waiting & (blind == 0) & (ack != ack_seen)
         with m.If(blind != 0):
@@ -155,11 +157,18 @@ class Transmitter(wiring.Component):
         with m.If(ack_now):
             m.d.sync += waiting.eq(0)
 
-        # Overdue acks.
+        # Overdue acks; the same counter times the quiet wait (no symbol is out then).
         count = Signal(range(self.timeout_cycles + 1))
         overdue = count == self.timeout_cycles
         with m.If(waiting & ~ack_now):
             with m.If(~overdue):
+                m.d.sync += count.eq(count + 1)
+        with m.Elif(quiet):
+            with m.If(ack != ack_seen):
+                m.d.sync += count.eq(0)        # a late ack: absorbed, the wait restarts
+            with m.Elif(count == self.quiet_cycles - 1):
+                m.d.sync += [count.eq(0), quiet.eq(0)]
+            with m.Else():
                 m.d.sync += count.eq(count + 1)
         with m.Else():
             m.d.sync += count.eq(0)
@@ -170,18 +179,14 @@ class Transmitter(wiring.Component):
         with m.If(expire):
             m.d.sync += [waiting.eq(0), need_eop.eq(1)]   # ack taken as it is (absorbed)
 
-        # Quiet wait after the recovery EOP's ack: any transition restarts it.
-        with m.If(quiet != 0):
-            with m.If(ack != ack_seen):
-                m.d.sync += [ack_seen.eq(ack), quiet.eq(self.quiet_cycles)]
-            with m.Else():
-                m.d.sync += quiet.eq(quiet - 1)
+        # The quiet wait after the recovery EOP's ack (ack_seen follows the ack meanwhile:
+        # nothing waits).
         with m.If(recovering & ack_now):
-            m.d.sync += [recovering.eq(0), quiet.eq(self.quiet_cycles)]
+            m.d.sync += [recovering.eq(0), quiet.eq(1)]
 
         # Nothing is sent while the reset is held: the wires are not reset, and the state
         # that would follow a symbol (waiting, recovering) is.
-        free = ((~waiting | ack_now) & ~recovering & (quiet == 0) & ~expire &
+        free = ((~waiting | ack_now) & ~recovering & ~quiet & ~expire &
                 ~ResetSignal("sync"))
 
         # The packet being sent, as 18 nibbles; `last` is the index of its last nibble.
@@ -250,11 +255,13 @@ class Receiver(wiring.Component):
     transition, which a sender waiting for a lost ack takes and one that is not waiting
     absorbs.
 
-    Reset (Ref: docs/spec.md §5.3). Leaving reset, the receiver waits 3 cycles (its
-    synchroniser and filter then show the wires as they are), takes that state as the
-    last symbol's, and makes one "ready" transition on its ack wire. That transition
-    also acks whatever symbol was on the wires at the reset, so a far end waiting for
-    the ack of a symbol, or of an EOP the receiver held back, is never stuck.
+    Reset (Ref: docs/spec.md §5.3, §5.5). Leaving reset, the receiver makes one "ready"
+    transition on its ack wire at the third edge, and for 6 cycles takes the wires as
+    they are as the last symbol's state: the 3 cycles after the transition (the depth of
+    its synchroniser and filter) absorb whatever reached the pins before the transition
+    appeared, and a symbol sent in answer to it is taken. So the transition acks what
+    was on the wires at the reset: a far end waiting for the ack of a symbol, or of an
+    EOP the receiver held back, is never stuck, and none is acked twice.
 
     Packets. Nibbles fill the packet in place and its parity is kept as they arrive. At
     EOP a packet is good when it has 10 or 18 nibbles, its payload flag agrees with its
@@ -275,7 +282,7 @@ class Receiver(wiring.Component):
 
     Interface for a formal harness: ``link.ack`` toggles only at a symbol taken (at the
     edge that takes it), at the edge where a held-back EOP's packet moves to the output,
-    once at the edge that ends the 3 cycles after reset, and once after ``timeout_s`` of
+    once at the third edge after reset, and once after ``timeout_s`` of
     silence inside a packet; ``packets`` follows the
     stream rules (payload stable while valid and not ready).
 
@@ -327,12 +334,14 @@ class Receiver(wiring.Component):
         ack = Signal(reset_less=True)
         m.d.comb += self.link.ack.eq(ack)
 
-        # Leaving reset: 3 cycles, then take the wires as they are and make the ready
-        # transition.
-        starting = Signal(range(4), init=3)
+        # Leaving reset: the wires as they are are the last symbol's state for 6 cycles;
+        # the ready transition is made after 3 of them, so that the 3 after it (the depth
+        # of the synchroniser and filter) absorb exactly what was at the pins until it
+        # appeared, and a symbol sent in answer to it is taken.
+        starting = Signal(range(7), init=6)
         with m.If(starting != 0):
             m.d.sync += [starting.eq(starting - 1), last.eq(wires)]
-            with m.If(starting == 1):
+            with m.If(starting == 4):
                 m.d.sync += ack.eq(~ack)
 
         diff = wires ^ last
