@@ -92,9 +92,14 @@ class Transmitter(wiring.Component):
       end drops the partial packet, and once that EOP is acked the ack wire must stay
       quiet for ``quiet_cycles`` (1/16 of the timeout, at least 16 cycles; any late
       transition restarts the wait and is absorbed);
-      then the whole packet is sent again. An EOP that is itself overdue is not retried:
-      the wires stay as they are, ``timeout`` stays high, and the first ack transition
-      (a far end that wakes up, or its ready transition after a reset) resumes it.
+      then the whole packet is sent again. If the recovery EOP's ack is overdue too, a
+      filler symbol (symbol 0, no wire in common with EOP) goes out, and after its ack
+      an EOP again; while the far end stays silent, EOP and filler alternate, one per
+      timeout (each counted): a far end left with one changed wire by a fault on a data
+      wire is so given a second wire whichever wire it was. The first ack transition (a
+      far end that wakes up, or its ready transition after a reset) resumes it: after a
+      filler or more than one recovery symbol, one more EOP goes out first (the far end
+      may have slept through the others, which cancel on its wires).
     * A reset frees a waiting transmitter: it forgets the ack it waited for and the
       packet; the wire state survives (it is the far end's state too), and if a packet
       was begun an EOP goes out first, recovered as above, so the far end is in step.
@@ -173,16 +178,31 @@ class Transmitter(wiring.Component):
         with m.Else():
             m.d.sync += count.eq(0)
         m.d.comb += self.timeout.eq(overdue)
-        expire = waiting & ~ack_now & ~recovering & (count == self.timeout_cycles - 1)
+        expire = waiting & ~ack_now & (count == self.timeout_cycles - 1)
         _saturating_inc(m, self.timeouts, expire)
         need_eop = Signal()                    # the recovery EOP is still to be sent
+        need_filler = Signal()                 # a filler symbol is still to be sent
+        filler = Signal()                      # the last recovery symbol was the filler
+        retried = Signal()                     # this recovery sent more than one symbol
         with m.If(expire):
-            m.d.sync += [waiting.eq(0), need_eop.eq(1)]   # ack taken as it is (absorbed)
+            m.d.sync += waiting.eq(0)          # the ack taken as it is (absorbed)
+            with m.If(recovering & ~filler):
+                # The recovery EOP is overdue too: the far end may hold one changed wire
+                # that the EOP's cancelled; the filler (symbol 0, no wire in common with
+                # EOP) completes it into a symbol it takes.
+                m.d.sync += [need_filler.eq(1), recovering.eq(0)]
+            with m.Else():
+                m.d.sync += [need_eop.eq(1), recovering.eq(0)]
 
         # The quiet wait after the recovery EOP's ack (ack_seen follows the ack meanwhile:
         # nothing waits).
         with m.If(recovering & ack_now):
-            m.d.sync += [recovering.eq(0), quiet.eq(1)]
+            with m.If(filler | retried):
+                # The far end may have slept through part of the recovery: an EOP now,
+                # that it sees as one, ends whatever it holds.
+                m.d.sync += [recovering.eq(0), need_eop.eq(1), retried.eq(0)]
+            with m.Else():
+                m.d.sync += [recovering.eq(0), quiet.eq(1)]
 
         # Nothing is sent while the reset is held: the wires are not reset, and the state
         # that would follow a symbol (waiting, recovering) is.
@@ -220,14 +240,18 @@ class Transmitter(wiring.Component):
         first_code = code_of(incoming[:4], "first_code")
         current_code = code_of(current, "current_code")
 
-        m.d.comb += self.packets.ready.eq(~busy & ~partial & ~need_eop & free)
+        m.d.comb += self.packets.ready.eq(~busy & ~partial & ~need_eop & ~need_filler & free)
         with m.If(self.packets.valid & self.packets.ready):
             m.d.sync += [nibbles.eq(incoming), index.eq(1), busy.eq(1), partial.eq(1),
                          last.eq(Mux(p.has_payload, 17, 9))]
             send(first_code)
+        with m.Elif(free & need_filler):
+            send(CODE[0])
+            m.d.sync += [need_filler.eq(0), recovering.eq(1), filler.eq(1), retried.eq(1)]
         with m.Elif(free & (need_eop | (~busy & partial))):
             send(EOP)                          # recovery, or after a reset mid-packet
-            m.d.sync += [partial.eq(0), need_eop.eq(0), recovering.eq(1), index.eq(0)]
+            m.d.sync += [partial.eq(0), need_eop.eq(0), recovering.eq(1), filler.eq(0),
+                         index.eq(0)]
         with m.Elif(busy & free):
             with m.If(index > last):
                 send(EOP)

@@ -72,8 +72,9 @@ async def acks_from_zero_to_several_microseconds(dut):
 @cocotb.test()
 async def missing_acks_flag_a_timeout_and_recover(dut):
     """The recovery policy (docs/spec.md §5.5): an overdue ack is counted, taken as it
-    is, and answered with one EOP; that EOP is not retried while the far end is silent;
-    the first ack after it resumes the transmitter, which sends the packet again."""
+    is, and answered with an EOP; while the far end stays silent, a filler symbol and
+    an EOP alternate, one per timeout; the first ack resumes the transmitter, which
+    ends the far end's packet with an EOP and sends the packet again."""
     mon = monitor(dut)
     src = source(dut)
     await reset(dut)
@@ -88,17 +89,21 @@ async def missing_acks_flag_a_timeout_and_recover(dut):
     await ReadOnly()
     assert int(dut.timeouts.value) == 1
     assert int(dut.link__data.value) == wires ^ spinnlink.EOP, "no recovery EOP"
-    await Timer(300, "us")
+    await Timer(100, "us")
     await ReadOnly()
-    assert int(dut.timeout.value) == 1, "the recovery EOP's ack is overdue too"
-    assert int(dut.timeouts.value) == 1, "one overdue ack is one timeout"
-    assert int(dut.link__data.value) == wires ^ spinnlink.EOP, "the EOP was retried"
+    assert int(dut.timeouts.value) == 2, "the recovery EOP's ack is overdue too"
+    assert int(dut.link__data.value) == wires ^ spinnlink.EOP ^ spinnlink.CODE[0], \
+        "no filler after the overdue EOP"
+    await Timer(100, "us")
+    await ReadOnly()
+    assert int(dut.timeouts.value) == 3
+    assert int(dut.link__data.value) == wires ^ spinnlink.CODE[0], "no EOP after the filler"
     await settle(dut)
     mon.resume()                                 # plugged back in
     await src.wait()
     await mon.wait_packets(2)
     assert mon.drain() == [Packet(0xC0FFEE, 7)]
-    assert len(mon.errors) == 1 and mon.errors[0].startswith("framing"), mon.errors
+    assert len(mon.errors) == 1, mon.errors      # the packet begun before the pause
     await ReadOnly()
     assert int(dut.timeout.value) == 0
 
