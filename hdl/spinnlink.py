@@ -280,10 +280,10 @@ class Receiver(wiring.Component):
     absorbs.
 
     Reset (Ref: docs/spec.md §5.3, §5.5). Leaving reset, the receiver makes one "ready"
-    transition on its ack wire at the third edge, and for 6 cycles takes the wires as
-    they are as the last symbol's state: the 3 cycles after the transition (the depth of
-    its synchroniser and filter) absorb whatever reached the pins before the transition
-    appeared, and a symbol sent in answer to it is taken. So the transition acks what
+    transition on its ack wire at the third edge, and for 7 cycles takes the wires as
+    they are as the last symbol's state: the 4 cycles after the transition absorb
+    whatever reached the pins until the cycle the transition is at the ack pin (its
+    synchroniser and filter are 3 deep), and a symbol sent in answer to it is taken. So the transition acks what
     was on the wires at the reset: a far end waiting for the ack of a symbol, or of an
     EOP the receiver held back, is never stuck, and none is acked twice.
 
@@ -358,14 +358,15 @@ class Receiver(wiring.Component):
         ack = Signal(reset_less=True)
         m.d.comb += self.link.ack.eq(ack)
 
-        # Leaving reset: the wires as they are are the last symbol's state for 6 cycles;
-        # the ready transition is made after 3 of them, so that the 3 after it (the depth
-        # of the synchroniser and filter) absorb exactly what was at the pins until it
-        # appeared, and a symbol sent in answer to it is taken.
-        starting = Signal(range(7), init=6)
+        # Leaving reset: the wires as they are are the last symbol's state for 7 cycles;
+        # the ready transition is made after 2 of them, so that the 4 after it absorb
+        # what was at the pins until and including the cycle it is at the ack pin (a
+        # symbol that crossed it on the cable is the one it acks), and a symbol sent in
+        # answer to it is taken.
+        starting = Signal(range(8), init=7)
         with m.If(starting != 0):
             m.d.sync += [starting.eq(starting - 1), last.eq(wires)]
-            with m.If(starting == 4):
+            with m.If(starting == 5):
                 m.d.sync += ack.eq(~ack)
 
         diff = wires ^ last

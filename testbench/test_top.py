@@ -73,6 +73,7 @@ async def reset_and_ready(dut, drv):
     ready = cocotb.start_soon(drv.wait_ready())
     await reset(dut)
     await ready
+    await Timer(100, "ns")        # a far end reacts through its synchroniser
 
 
 def status(dut):
