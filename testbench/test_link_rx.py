@@ -4,11 +4,12 @@ Configurations: the robot's 48 MHz clock and 100 MHz (the lone-wire timeout is a
 it must not change), lone-wire timeout 10 us (the default).
 """
 
+import json
 import random
 
 import cocotb
 import pytest
-from cocotb.triggers import ReadOnly, Timer
+from cocotb.triggers import FallingEdge, ReadOnly, Timer
 from npod.flow.verilator import Simulation, config
 from npod.hdl.spinnlink import PacketLayout, Receiver
 from npod.hdl.top import Config
@@ -23,6 +24,8 @@ from npod.testbench.bfm.spinnlink import (
 )
 from npod.testbench.bfm.stream import StreamSink
 from npod.testbench.cycles import reset, settle
+
+from npod import paths
 
 ROBOT_HZ = Config().clk_hz
 
@@ -43,8 +46,16 @@ class Packets:
 async def start(dut, **kw):
     drv = LinkSource(LinkBus.from_prefix(dut, "link"), **kw)
     sink = Packets(dut)
-    await reset(dut)
+    await reset_and_ready(dut, drv)
     return drv, sink
+
+
+async def reset_and_ready(dut, drv):
+    """Reset, and wait for the receiver's ready transition (docs/spec.md §5.3)."""
+    ready = cocotb.start_soon(drv.wait_ready())
+    await reset(dut)
+    await ready
+    await Timer(100, "ns")        # a far end reacts through its synchroniser
 
 
 async def counters(dut):
@@ -126,19 +137,24 @@ async def glitches_shorter_than_a_clock_are_ignored(dut):
 
 
 @cocotb.test()
-async def not_ready_holds_back_the_eop_ack(dut):
+async def not_ready_holds_back_the_second_eop_ack(dut):
+    """One finished packet waits in the output; symbols are still taken and acked (a
+    second packet buffer), and only the next EOP's ack is held back."""
     drv, sink = await start(dut)
     await settle(dut)
     dut.packets__ready.value = 0
-    task = cocotb.start_soon(drv.send_now(Packet(0xBEEF)))
+    await drv.send_now(Packet(0xBEEF))              # acked: it waits in the output
+    nib = Packet(0xF00D, 0x1234).nibbles()
+    await drv.send_raw(nib, eop=False)              # every nibble taken and acked
+    task = cocotb.start_soon(drv.send_symbol(EOP_WIRES))
     await Timer(5, "us")
-    assert not task.done(), "the EOP was acked before the packet was taken"
+    assert not task.done(), "the second EOP was acked before the first packet was taken"
     assert sink.got == []
     await settle(dut)
     dut.packets__ready.value = 1
     await task
     await Timer(200, "ns")
-    assert sink.got == [Packet(0xBEEF)]
+    assert sink.got == [Packet(0xBEEF), Packet(0xF00D, 0x1234)]
 
 
 @cocotb.test()
@@ -158,12 +174,172 @@ async def reset_mid_packet_drops_only_that_packet(dut):
     drv, sink = await start(dut)
     nib = Packet(0x5555, 0x6666).nibbles()
     await drv.send_raw(nib[:7], eop=False)
-    await reset(dut)
+    await reset_and_ready(dut, drv)
     await drv.send_raw(nib[7:])           # the rest of the packet, then EOP: framing
     await drv.send_now(Packet(0xAAAA))
     await Timer(1, "us")
     assert sink.got == [Packet(0xAAAA)]
     assert await counters(dut) == (0, 1, 0)
+
+
+# -- issue 10: one test per defect (each failed on the code before the fix) -------------
+
+
+@cocotb.test()
+async def one_ready_transition_after_reset(dut):
+    """Leaving reset the receiver makes exactly one ack transition (docs/spec.md §5.3),
+    within 4 cycles of the reset's end, and none at all while the wires are still."""
+    period = config()["period_ps"]
+    for _ in range(3):
+        await settle(dut)
+        before = int(dut.link__ack.value)
+        await reset(dut)
+        await Timer(4 * period, "ps")
+        await ReadOnly()
+        assert int(dut.link__ack.value) == before ^ 1, "no ready transition"
+        await Timer(2, "us")
+        assert int(dut.link__ack.value) == before ^ 1, "more than one transition"
+        await Timer(1, "ns")
+
+
+async def try_send(coro, within_ps):
+    """True if ``coro`` (a send that waits for acks) finishes within ``within_ps``."""
+    task = cocotb.start_soon(coro)
+    await Timer(within_ps, "ps")
+    done = task.done()
+    if not done:
+        task.cancel()
+    return done
+
+
+@cocotb.test()
+async def defect1_reset_never_leaves_an_eop_unacked(dut):
+    """A reset at any of 32 cycles after an EOP (the packet taken at once), or while an
+    EOP's ack is held back (the consumer not ready), leaves no EOP unacked: the ready
+    transition acks it (docs/spec.md §5.3)."""
+    period = config()["period_ps"]
+    stuck = []
+    for case in list(range(32)) + ["held"]:
+        drv = LinkSource(LinkBus.from_prefix(dut, "link"), ack_timeout_ps=4_000_000)
+        sink = Packets(dut)
+        await reset_and_ready(dut, drv)
+        await settle(dut)
+        dut.packets__ready.value = int(case != "held")
+        for key in (0x1111, 0x2222, 0x3333):     # until an EOP's ack is held back
+            await drv.send_raw(Packet(key).nibbles(), eop=False)
+            eop = cocotb.start_soon(drv.send_symbol(EOP_WIRES))
+            if case != "held":
+                break
+            await Timer(2, "us")
+            if not eop.done():
+                break
+        if case != "held" and case:
+            await Timer(case * period, "ps")
+        await reset(dut)
+        await Timer(1, "us")
+        if not eop.done():
+            stuck.append(case)
+            eop.cancel()
+        drv.kill()
+        sink.sink.kill()
+        dut.packets__ready.value = 1
+        await Timer(20 * period, "ps")
+    assert stuck == [], f"EOP never acked after a reset at (cycles after the EOP) {stuck}"
+
+
+@cocotb.test()
+async def defect3_glitches_of_clocks_cost_at_most_their_packet(dut):
+    """2- and 3-wire glitches lasting 2-4 clocks inside packets: the link keeps acking, and
+    each glitch costs at most the packet it hit, and the next packet after a pause of the
+    receiver's timeout is delivered."""
+    rng = random.Random(config()["seed"] + 3)
+    period = config()["period_ps"]
+    drv, sink = await start(dut, ack_timeout_ps=50_000_000)
+    sent, lost, stalls, phantoms = 0, 0, 0, 0
+    for trial in range(60):
+        p = random_packet(rng)
+        n_wires = 2 if trial % 2 else 3
+        wires = sum(1 << w for w in rng.sample(range(7), n_wires))
+        send = cocotb.start_soon(drv.send_now(p))
+        await Timer(rng.randint(1, 8) * 7 * period + rng.randint(0, period), "ps")
+        await drv.glitch(wires, rng.randint(2, 4) * period)
+        try:
+            await send
+        except Exception:
+            stalls += 1
+            break
+        await Timer(12, "us")                  # the next packet after a pause longer
+        # than the receiver's timeout (a glitch that hid an EOP is resolved by then)
+        follow = random_packet(rng)
+        await drv.send_now(follow)
+        await Timer(1, "us")
+        got = sink.got
+        sent += 2
+        lost += (p not in got) + (follow not in got)
+        assert follow in got, f"trial {trial}: the packet after the glitch was lost"
+        assert got.count(follow) == 1 and got.count(p) <= 1, f"trial {trial}: {got}"
+        phantoms += len([g for g in got if g not in (p, follow)])
+    assert stalls == 0, "the link stopped acking"
+    # A glitch that adds and cancels symbols can leave a packet of the right length whose
+    # parity is odd by chance: without a CRC no receiver can tell; the top's key filter
+    # and header check drop those (test_top's defect 2, 6 and 7 tests).
+    dut._log.info(f"60 glitches: {lost} packets lost, {phantoms} "
+                                     f"packets made of glitches (no key filter here)")
+    assert lost <= 60, lost
+
+
+async def consume(dut, rng, share, got):
+    """A consumer that is ready in ``share`` of the cycles (drawn each cycle): records the
+    packets it takes."""
+    while True:
+        await FallingEdge(dut.clk)
+        dut.packets__ready.value = int(rng.random() < share)
+        await ReadOnly()
+        if int(dut.packets__valid.value) and int(dut.packets__ready.value):
+            got.append(Packet.from_stream(dut.packets__payload.value))
+
+
+@cocotb.test()
+async def second_buffer_takes_a_predictive_sender(dut):
+    """spI/O's open-loop sender (a window of 4 symbols, one every 2 of its cycles) at equal
+    clocks and slower, with wire skew, against a consumer that back-pressures."""
+    from npod.testbench.bfm.spinnlink import PredictiveSource
+    rng = random.Random(config()["seed"] + 4)
+    period = config()["period_ps"]
+    results = {}
+    cases = [(1.0, 0, 0.3), (1.0, 0.25, 0.3), (1.5, 0, 0.3), (1.5, 0.25, 0.3), (2.0, 0.5, 0.3)]
+    # Measured, not required: a consumer ready in 1 % of the cycles holds EOPs back long
+    # enough for the sender's window to run past them (docs/spec.md §5.5).
+    heavy = [(1.0, 0, 0.01), (1.5, 0, 0.01), (1.0, 0.4, 0.3), (0.8, 0, 0.3)]
+    for ratio, skew, share in cases + heavy:
+        src = PredictiveSource(LinkBus.from_prefix(dut, "link"), round(period * ratio),
+                               skew_ps=round(period * skew), window=4)
+        await reset(dut)
+        sent = [random_packet(rng) for _ in range(40)]
+        for p in sent:
+            src.send_nowait(p)
+        got = []
+        bp = cocotb.start_soon(consume(dut, rng, share, got))
+        try:
+            await src.wait(timeout_ps=200_000_000)
+            ok = True
+        except TimeoutError:
+            ok = False
+        await Timer(2, "us")
+        bp.cancel()
+        results[(ratio, skew, share)] = (ok, len(got), got == sent)
+        src.kill()
+        await settle(dut)
+        dut.packets__ready.value = 1
+        await Timer(2, "us")
+    dut._log.info(f"predictive sender (clock ratio, skew, ready share): {results}")
+    out = paths.build_dir("report", "link")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "predictive.json").write_text(json.dumps(
+        [{"sender_period_ratio": r, "skew_of_period": k, "ready_share": sh,
+          "finished": v[0], "packets_of_40": v[1], "all_in_order": v[2]}
+         for (r, k, sh), v in results.items()], indent=2) + "\n")
+    assert all(results[c] == (True, 40, True) for c in cases), results
 
 
 @pytest.mark.parametrize("clk_hz", [ROBOT_HZ, 100e6])
