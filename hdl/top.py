@@ -50,10 +50,18 @@ class Config:
         ``make test`` on virtual boards, and by the script on the real one).
     tx_timeout_s : how long SpiNNaker may take to ack before ``status.timeout``.
     rx_timeout_s : how long a lone changed wire waits for its partner.
+    gait_spacing_s : the least time between two gait packets (default 125 ms, 1.25
+        network ticks at the board's time_scale_factor, ``keys.TICK_S``): on SpiNNaker
+        every packet is one spike, and two gait spikes in one tick add their weights,
+        which the network is not built for; changes closer than this go out as one
+        packet of the newest gait (``aer.Sender``). 0 turns it off.
     gait_refresh_s : the period, in seconds, at which the current gait is sent again
-        (default 250 us; docs/spec.md §5.5): a gait packet lost on the link (a fault,
-        a far-end reset) is replaced within one period, and SpiNNaker's network takes
-        a repeated spike of the running gait as a no-op. ``None`` turns it off.
+        (default 0.5 s, five ticks; docs/spec.md §5.5): a gait packet lost on the link
+        (a fault, a far-end reset) is replaced within one period, and SpiNNaker's
+        network takes a repeated spike of the running gait as a no-op from two ticks
+        after the gait's start on -- hence no faster than that. ``None`` turns it off.
+        Both assume the board's ``keys.TIME_SCALE_FACTOR``: run the board at another
+        factor and scale them with it.
     frame_hz, calibration : the servos (see ``pwm.PWMBlock``, ``calibration``).
     """
 
@@ -67,7 +75,8 @@ class Config:
     rx_key_mask: int = keys.fpga_config()["rx_key_mask"]
     tx_timeout_s: float = 100e-6
     rx_timeout_s: float = 10e-6
-    gait_refresh_s: float | None = 250e-6
+    gait_spacing_s: float = 1.25 * keys.TICK_S
+    gait_refresh_s: float | None = 5 * keys.TICK_S
     frame_hz: float = 50.0
     calibration: tuple = field(default=CALIBRATION)
 
@@ -121,7 +130,8 @@ class NeuroPod(wiring.Component):
         # (hence the linter option on this file's first line; the top itself still warns).
         self.selector = GaitSelector(config.clk_hz, config.debounce_s,
                                      config.buttons_active_low)
-        self.aer_out = aer.Sender(base=config.gait_base, synchronise=False)
+        self.aer_out = aer.Sender(base=config.gait_base, synchronise=False,
+                                  clk_hz=config.clk_hz, spacing_s=config.gait_spacing_s)
         self.aer_spinn = AerSpinn(config.clk_hz, config.key_base, config.tx_timeout_s,
                                   config.rx_timeout_s, synchronise=False,
                                   rx_key_base=config.rx_key_base,
@@ -129,8 +139,8 @@ class NeuroPod(wiring.Component):
         refresh = config.gait_refresh_s
         if refresh is not None and (isinstance(refresh, bool) or
                                     not isinstance(refresh, (int, float)) or
-                                    not 1e-6 <= refresh <= 1.0):
-            raise ValueError(f"gait refresh period must be None or 1e-6..1.0 s, "
+                                    not 1e-6 <= refresh <= 60.0):
+            raise ValueError(f"gait refresh period must be None or 1e-6..60 s, "
                              f"not {refresh!r}")
         self.refresh_cycles = None if refresh is None else round(config.clk_hz * refresh)
         self.aer_in = aer.Receiver(synchronise=False)

@@ -26,7 +26,10 @@ from npod.testbench.bfm.spinnlink import EOP_WIRES, LinkBus, LinkSink, LinkSourc
 from npod.testbench.cycles import now, reset, settle
 from npod.testbench.probe import Probe
 
-CONFIG = Config(gait_base=0x10, key_base=0xABC00000)
+#: The link as the tests drive it: gait packets as fast as the buttons make them and a
+#: refresh every 250 us, so that a test sees many of both in microseconds. The board's
+#: pacing (gait_spacing_s, gait_refresh_s: network ticks of wall time) is checked below.
+CONFIG = Config(gait_base=0x10, key_base=0xABC00000, gait_spacing_s=0, gait_refresh_s=250e-6)
 PAPER_CYCLES = PAPER["top"]["cycles"]
 DEFINITION = ("the debounced button press (the edge at which the selector accepts it) to "
               "the new command latched in the PWM block for the servo SpiNNaker answered "
@@ -315,6 +318,17 @@ async def settle_then(action):
 def test_top():
     Simulation(probed(CONFIG), "top", clk_hz=CONFIG.clk_hz, params={"seed": 61}).run(
         "npod.testbench.test_top")
+
+
+def test_the_board_paces_gait_packets_by_its_network_tick():
+    """The defaults: gait packets more than one network tick of wall time apart, and the
+    refresh no sooner than two ticks after a gait's start (snn/README.md: a repeated
+    spike of the running gait is a no-op from then on)."""
+    from npod.spinnaker import keys
+    top = NeuroPod(Config())
+    tick_cycles = keys.TICK_S * Config().clk_hz
+    assert top.aer_out.spacing_cycles > tick_cycles
+    assert top.refresh_cycles >= 2 * tick_cycles
 
 
 @pytest.mark.parametrize("config, error, message", [
