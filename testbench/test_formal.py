@@ -39,11 +39,12 @@ the block never locks up (k-induction, depth 6). A transfer in a reset cycle doe
 count: the consumer is reset with the block.
 """
 
+import os
 from fractions import Fraction
 from math import floor
 
 import pytest
-from amaranth import Elaboratable, Module, Mux, ResetSignal, Signal
+from amaranth import C, Cat, Elaboratable, Module, Mux, ResetSignal, Signal
 from amaranth.hdl import Assert, Assume
 from npod.flow.formal import prove
 from npod.hdl.aer import Receiver as AerReceiver
@@ -52,6 +53,11 @@ from npod.hdl.calibration import CALIBRATION
 from npod.hdl.decoder import PatternDecoder
 from npod.hdl.pwm import PWMBlock
 from npod.hdl.selector import Gait, GaitSelector
+from npod.hdl.spinnlink import Receiver as LinkReceiver
+from npod.hdl.spinnlink import Transmitter as LinkTransmitter
+
+#: Deeper bounded checks of the link (minutes each), for `make bench` or by hand.
+DEEP = os.environ.get("NPOD_FORMAL_DEEP") == "1"
 
 
 class DecoderProps(Elaboratable):
@@ -277,6 +283,276 @@ class AerInProps(Elaboratable):
         return m
 
 
+# The 2-of-7 code, from docs/spec.md §5.2's table (wires 6..0), written out here rather
+# than taken from spinnlink.CODE.
+SPEC_CODE = [int(w, 2) for w in (
+    "0010001", "0010010", "0010100", "0011000", "0100001", "0100010", "0100100", "0101000",
+    "1000001", "1000010", "1000100", "1001000", "0000011", "0000110", "0001100", "0001001")]
+SPEC_EOP = int("1100000", 2)
+
+
+def code_of(m, nibble, name):
+    code = Signal(7, name=name)
+    with m.Switch(nibble):
+        for v, w in enumerate(SPEC_CODE):
+            with m.Case(v):
+                m.d.comb += code.eq(w)
+    return code
+
+
+class TxProps(Elaboratable):
+    """The link transmitter against a far end whose ack wire does anything (``keep``: one
+    that acks every symbol once, within ``delay`` cycles of seeing it)."""
+
+    def __init__(self, timeout=4, keep=False, delay=2, content=True):
+        self.timeout, self.keep, self.delay, self.content = timeout, keep, delay, content
+        self.ack = Signal(name="ack")
+        self.valid = Signal(name="valid")
+        self.key = Signal(32, name="key")
+        self.payload = Signal(32, name="payload")
+        self.has_payload = Signal(name="has_payload")
+
+    def elaborate(self, platform):
+        m = Module()
+        # 1 MHz: timeout_s = timeout us is `timeout` cycles.
+        m.submodules.dut = dut = LinkTransmitter(1e6, self.timeout * 1e-6)
+        assert dut.timeout_cycles == self.timeout
+        p = dut.packets
+        m.d.comb += [dut.link.ack.eq(self.ack), p.valid.eq(self.valid),
+                     p.payload.key.eq(self.key), p.payload.payload.eq(self.payload),
+                     p.payload.has_payload.eq(self.has_payload)]
+        rst = ResetSignal()
+        wires = dut.link.data
+        # The pins' history (not reset).
+        past_wires = Signal(7, reset_less=True)
+        past_ack = Signal(reset_less=True)
+        past_rst = Signal(reset_less=True)
+        m.d.sync += [past_wires.eq(wires), past_ack.eq(self.ack), past_rst.eq(rst)]
+        d = wires ^ past_wires
+        sent = d != 0
+        is_eop = d == SPEC_EOP
+        is_data = Signal()
+        for i, w in enumerate(SPEC_CODE):
+            with m.If(d == w):
+                m.d.comb += is_data.eq(1)
+        # (T1) the wires change only by one symbol of the code at a time.
+        m.d.comb += Assert(~sent | is_data | is_eop)
+
+        # (T2) one symbol per ack: a transition on the ack pin from the cycle the last
+        # symbol appeared on (the first cycle a far end could answer it), or a reset since
+        # the last symbol was decided, or -- for an EOP only -- `timeout` cycles without
+        # an ack, and never two such recovery EOPs without an ack between them.
+        ack_tr = self.ack != past_ack
+        acked = Signal(init=1, reset_less=True)     # (power-up: nothing to ack)
+        rst_since = Signal(reset_less=True)
+        age = Signal(range(64), reset_less=True)   # cycles since the last symbol appeared
+        recovered = Signal(reset_less=True)        # the last symbol was a recovery EOP
+        m.d.sync += [acked.eq(Mux(sent, ack_tr, acked | ack_tr)),
+                     rst_since.eq(rst | Mux(sent, past_rst, rst_since)),
+                     age.eq(Mux(sent, 1, Mux(age == 63, 63, age + 1)))]
+        # The timeout can only count an ack that has come through the 2-flop synchroniser
+        # to the edge that decides: one at the pin 3 cycles before the recovery EOP
+        # appears (see finding F2 in the module docstring).
+        tr1 = Signal(reset_less=True)
+        tr2 = Signal(reset_less=True)
+        tr3 = Signal(reset_less=True)
+        acked_vis = Signal(reset_less=True)
+        m.d.sync += [tr1.eq(ack_tr), tr2.eq(tr1), tr3.eq(tr2),
+                     acked_vis.eq(Mux(sent, 0, acked_vis | (tr3 & (age >= 3))))]
+        overdue = ~acked_vis & (age >= self.timeout) & ~recovered
+        by_ack = acked | rst_since
+        with m.If(sent):
+            m.d.comb += Assert(by_ack | (is_eop & overdue))
+            m.d.sync += recovered.eq(~by_ack)
+
+        # (T3) what goes out: the nibbles of the accepted packet in order (header with odd
+        # parity over the whole packet, its payload flag, bits 7:2 zero; key; payload if
+        # flagged: docs/spec.md §5.1-5.2), then EOP after the last; an EOP before that
+        # only as a recovery (then the packet again from its first nibble) or after a
+        # reset (then the packet is forgotten). Nothing else.
+        accept = p.valid & p.ready
+        if self.content == "short":
+            m.d.comb += Assume(~self.has_payload)    # 40-bit packets only
+        if not self.content:
+            return self._keep(m, sent, ack_tr, dut)
+        parity = ~(self.key.xor() ^ (self.payload.xor() & self.has_payload) ^ self.has_payload)
+        header = Cat(parity, self.has_payload, C(0, 6))
+        exp = Signal(72, reset_less=True)
+        exp_len = Signal(range(19), reset_less=True)
+        inpkt = Signal(reset_less=True)        # a packet was accepted and not ended
+        idx = Signal(range(19), reset_less=True)
+        want = code_of(m, exp.word_select(idx, 4), "want")
+        with m.If(sent & is_data):
+            m.d.comb += [Assert(inpkt), Assert(idx < exp_len), Assert(d == want)]
+            m.d.sync += idx.eq(idx + 1)
+        with m.If(sent & is_eop):
+            with m.If(inpkt & (idx == exp_len)):
+                m.d.sync += inpkt.eq(0)
+            with m.Else():
+                m.d.comb += Assert(overdue | rst_since)
+                m.d.sync += idx.eq(0)
+                with m.If(rst_since):
+                    m.d.sync += inpkt.eq(0)
+        # A reset forgets the packet; the symbol decided in the reset cycle (it appears
+        # in the next) is still the old packet's, and one taken in the reset cycle has
+        # its first symbol out.
+        with m.If(past_rst):
+            m.d.sync += inpkt.eq(0)
+        with m.If(accept):
+            m.d.comb += Assert(~inpkt | past_rst)
+
+            m.d.sync += [exp.eq(Cat(header, self.key, self.payload)), idx.eq(0),
+                         exp_len.eq(Mux(self.has_payload, 18, 10)), inpkt.eq(1)]
+        return self._keep(m, sent, ack_tr, dut)
+
+    def _keep(self, m, sent, ack_tr, dut):
+        if self.keep:
+            # The far end acks each symbol once, within `delay` cycles.
+            owe = Signal(reset_less=True)
+            owe_age = Signal(range(8), reset_less=True)
+            m.d.sync += [owe.eq(Mux(sent, 1, owe & ~ack_tr)),
+                         owe_age.eq(Mux(sent, 0, Mux(owe_age == 7, 7, owe_age + 1)))]
+            m.d.comb += [Assume(~ack_tr | owe | sent),
+                         Assume(~(owe & ~sent & (owe_age >= self.delay)) | ack_tr)]
+            m.d.comb += Assert(~dut.timeout)
+        return m
+
+
+class RxProps(Elaboratable):
+    """The link receiver against a far end that keeps the protocol (``keep``: it sends one
+    symbol of the code -- any symbol, in any order: early and missing EOPs, wrong parity,
+    wrong headers -- only once the ack of the last one has come, as fast as the next
+    cycle) or one that breaks it (``keep=False``: free data wires); the consumer is
+    always ready unless ``backpressure``."""
+
+    def __init__(self, timeout=4, keep=True, backpressure=False, integrity=False,
+                 key_base=0, key_mask=0, polite=0):
+        self.polite = polite
+        self.latency = 8
+        self.timeout, self.keep, self.backpressure = timeout, keep, backpressure
+        self.integrity, self.key_base, self.key_mask = integrity, key_base, key_mask
+        self.send = Signal(name="send")
+        self.sym = Signal(5, name="sym")
+        self.raw = Signal(7, name="raw")
+        self.ready = Signal(name="ready")
+        self.turn = Signal(name="turn")
+
+    def elaborate(self, platform):
+        m = Module()
+        m.submodules.dut = dut = LinkReceiver(1e6, self.timeout * 1e-6, self.key_base,
+                                              self.key_mask)
+        assert dut.timeout_cycles == self.timeout
+        rst = ResetSignal()
+        ack = dut.link.ack
+        past_ack = Signal(reset_less=True)
+        past_rst = Signal(reset_less=True)
+        m.d.sync += [past_ack.eq(ack), past_rst.eq(rst)]
+        ack_tr = ack != past_ack
+        m.d.comb += dut.packets.ready.eq(self.ready)
+        if not self.backpressure:
+            m.d.comb += Assume(self.ready)
+        # Cycles since the last reset (saturating; not reset).
+        since_rst = Signal(range(16), reset_less=True)     # power-up counts as one
+        m.d.sync += since_rst.eq(Mux(rst, 0, Mux(since_rst == 15, 15, since_rst + 1)))
+
+        # ``keep=False``: the far end drives any wires it likes (glitches of any length on
+        # any wires, illegal symbols, lone wires, symbols without waiting for acks) until
+        # it may turn (`turn`, once for good): it then holds still for `quiet` cycles and
+        # keeps the protocol from there.
+        good = Signal(init=int(self.keep), reset_less=True)
+        since_turn = Signal(range(64), init=63 if self.keep else 0, reset_less=True)
+        quiet = self.timeout + self.latency + 2
+        m.d.sync += [good.eq(good | self.turn),
+                     since_turn.eq(Mux(good, Mux(since_turn == 63, 63, since_turn + 1), 0))]
+        # The far end: its wires and whether it waits for an ack (not reset: a reset of
+        # the FPGA is not one of the far end).
+        fe = Signal(7, reset_less=True)
+        wait = Signal(reset_less=True)          # (cleared when the far end turns)
+        age = Signal(range(32), reset_less=True)
+        m.d.comb += dut.link.data.eq(fe)
+        code = Signal(7)
+        with m.Switch(self.sym):
+            for v, w in enumerate(SPEC_CODE):
+                with m.Case(v):
+                    m.d.comb += code.eq(w)
+            with m.Default():
+                m.d.comb += code.eq(SPEC_EOP)
+        go = self.send & ~wait
+        if self.polite:
+            m.d.comb += Assume(~self.send | (since_rst >= self.polite))
+        if not self.keep:
+            m.d.comb += Assume(~go | ~good | (since_turn >= quiet))
+            go = go & good
+        m.d.sync += [fe.eq(Mux(good, Mux(go, fe ^ code, fe), self.raw)),
+                     wait.eq(go | (wait & ~ack_tr & good)),
+                     age.eq(Mux(go | rst, 0, Mux(age == 31, 31, age + 1)))]
+        # (R1) every symbol is acked within `self.latency` cycles of appearing or of the
+        # end of a reset (the ready transition acks the symbol on the wires at a reset) ...
+        settled = good & (since_turn >= quiet)
+        if not self.backpressure:
+            m.d.comb += Assert(~settled | ~wait | (age <= self.latency))
+        # ... and the ack makes no transition nobody asked for, but ready transitions
+        # within 4 cycles of a reset.
+        with m.If(settled & ack_tr & ~wait):
+            m.d.comb += Assert(since_rst <= 4)
+
+        if self.integrity:
+            self._integrity(m, dut, go, rst, since_rst)
+        return m
+
+    def _integrity(self, m, dut, go, rst, since_rst):
+        # (R2) The far end's symbols as they were sent: the packet being sent (nibbles in
+        # place, count; `taint`: a reset or the start window cut into it), and the good
+        # packets sent but not yet delivered, oldest first (at most 2: the output register
+        # and the second buffer; the far end cannot end a third before the second's EOP
+        # is acked). Good, by docs/spec.md §5.1: 10 nibbles without the payload flag or
+        # 18 with it, odd parity over the whole packet, type multicast and not emergency
+        # routed (header bits 7:4 zero), key & key_mask == key_base.
+        cur = Signal(72, reset_less=True)
+        cnt = Signal(range(20), reset_less=True)
+        taint = Signal(reset_less=True)
+        is_eop = self.sym >= 16
+        key = cur[8:40]
+        flag = cur[1]
+        good = (Mux(flag, cnt == 18, cnt == 10) & cur.xor() & (cur[4:8] == 0) &
+                ((key & self.key_mask) == self.key_base) & ~taint)
+        Q = [Signal(65, name=f"q{i}", reset_less=True) for i in range(2)]
+        n = Signal(range(3), reset_less=True)
+        entry = Cat(key, Mux(flag, cur[40:72], 0), flag)
+        out = dut.packets
+        taken = out.valid & out.ready & ~rst
+        got = Cat(out.payload.key, Mux(out.payload.has_payload, out.payload.payload, 0),
+                  out.payload.has_payload)
+        push = go & is_eop & good & ~rst & (since_rst >= 3)
+        with m.If(taken):
+            m.d.comb += [Assert(n != 0), Assert(got == Q[0])]
+        with m.If(push):
+            m.d.comb += Assert(~((n == 2) & ~taken))
+        # The queue after a pop and a push in the same cycle.
+        n_pop = Mux(taken & (n != 0), n - 1, n)
+        q0_pop = Mux(taken, Q[1], Q[0])
+        with m.If(push):
+            with m.If(n_pop == 0):
+                m.d.sync += [Q[0].eq(entry), n.eq(1)]
+            with m.Else():
+                m.d.sync += [Q[0].eq(q0_pop), Q[1].eq(entry), n.eq(2)]
+        with m.Else():
+            m.d.sync += [Q[0].eq(q0_pop), n.eq(n_pop)]
+        with m.If(go):
+            with m.If(is_eop):
+                m.d.sync += [cur.eq(0), cnt.eq(0), taint.eq(0)]
+            with m.Else():
+                with m.Switch(cnt):
+                    for i in range(18):
+                        with m.Case(i):
+                            m.d.sync += cur.word_select(i, 4).eq(self.sym[:4])
+                m.d.sync += cnt.eq(Mux(cnt == 19, 19, cnt + 1))
+        with m.If(go & (since_rst < 3)):
+            m.d.sync += taint.eq(1)
+        with m.If(rst):                        # a reset loses what the receiver held
+            m.d.sync += [n.eq(0), taint.eq(1)]
+
+
 def test_decoder_one_enable_and_none_for_unknown_addresses():
     p = DecoderProps()
     passed, log = prove(p, [p.addr, p.valid], "decoder", depth=2)
@@ -341,4 +617,70 @@ def test_aer_in_delivers_each_request_once_with_resets_anywhere(synchronise):
 def test_aer_in_never_locks_up_whatever_the_far_end_does(synchronise):
     p = AerInProps(synchronise, keep=False, resets=True)
     passed, log = prove(p, [p.req_n, p.data, p.ready], f"aer_in_any_{synchronise:d}", depth=6)
+    assert passed, log
+
+
+TX_PORTS = ("ack", "valid", "key", "payload", "has_payload")
+RX_PORTS = ("send", "sym", "raw", "ready", "turn")
+
+
+def _ports(p, names):
+    return [getattr(p, n) for n in names]
+
+
+def test_link_tx_changes_the_wires_only_by_one_symbol_per_ack():
+    p = TxProps(content=False)
+    passed, log = prove(p, _ports(p, TX_PORTS), "link_tx_any", depth=30, mode="bmc")
+    assert passed, log
+
+
+def test_link_tx_sends_each_packet_whole_and_in_order():
+    p = TxProps(content="short")
+    passed, log = prove(p, _ports(p, TX_PORTS), "link_tx_content", depth=20, mode="bmc")
+    assert passed, log
+
+
+def test_link_tx_never_times_out_with_a_far_end_that_keeps_the_protocol():
+    p = TxProps(timeout=6, keep=True, delay=2, content=False)
+    passed, log = prove(p, _ports(p, TX_PORTS), "link_tx_keep", depth=30, mode="bmc")
+    assert passed, log
+
+
+def test_link_rx_acks_each_symbol_once():
+    p = RxProps(keep=True, polite=3)
+    passed, log = prove(p, _ports(p, RX_PORTS), "link_rx_keep", depth=30, mode="bmc")
+    assert passed, log
+
+
+@pytest.mark.xfail(strict=True, reason="link Receiver: a symbol sent in the 3 cycles after a "
+                   "reset is acked by the ready transition and again when taken (see the "
+                   "docstring)")
+def test_link_rx_acks_each_symbol_once_from_power_up():
+    """Fails on issue-10-link 5c7e007 (6 cycles): the far end sends its first symbol at
+    power-up; the ready transition (cycle 3) comes after it, so the far end takes it for
+    that symbol's ack; but the Receiver took its reference state from the pins of cycle 0
+    (3 cycles of synchroniser and filter), so it then takes the symbol too and acks it
+    again (cycle 5) while the far end waits for nothing: the ack count is out of step."""
+    p = RxProps(keep=True, polite=0)
+    passed, log = prove(p, _ports(p, RX_PORTS), "link_rx_keep_now", depth=12, mode="bmc")
+    assert passed, log
+
+
+def test_link_rx_recovers_from_a_far_end_that_breaks_the_protocol():
+    p = RxProps(keep=False, polite=3)
+    passed, log = prove(p, _ports(p, RX_PORTS), "link_rx_break", depth=40, mode="bmc")
+    assert passed, log
+
+
+@pytest.mark.skipif(not DEEP, reason="deep check: NPOD_FORMAL_DEEP=1 (minutes)")
+def test_link_rx_delivers_exactly_the_good_packets_sent_deep():
+    p = RxProps(keep=True, backpressure=True, integrity=True, polite=3)
+    passed, log = prove(p, _ports(p, RX_PORTS), "link_rx_integrity", depth=60, mode="bmc")
+    assert passed, log
+
+
+@pytest.mark.skipif(not DEEP, reason="deep check: NPOD_FORMAL_DEEP=1 (minutes)")
+def test_link_tx_sends_each_packet_whole_and_in_order_deep():
+    p = TxProps(content=True)
+    passed, log = prove(p, _ports(p, TX_PORTS), "link_tx_content_deep", depth=45, mode="bmc")
     assert passed, log
