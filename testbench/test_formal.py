@@ -37,6 +37,41 @@ check). Against a far end that does anything at all, resets anywhere: ACK follow
 within the synchroniser's latency (3 cycles; 1 without it) while the consumer is ready, so
 the block never locks up (k-induction, depth 6). A transfer in a reset cycle does not
 count: the consumer is reset with the block.
+
+The SpiNNaker link (``spinnlink.Transmitter`` and ``Receiver``; timeouts of 4 cycles, the
+property reads the code from docs/spec.md §5.2's table, not from ``spinnlink.CODE``). All
+bounded checks from power-up, resets anywhere: k-induction does not close on them (the
+ack synchroniser, the timeout and quiet counters and the packet in flight would need
+invariants over the blocks' insides).
+
+* Transmitter, against an ack wire that does anything (a far end that keeps the protocol
+  is one case of it), 30 cycles: the wires change only by exactly one symbol of the code
+  at a time, and a symbol goes out only after an ack transition at the pin from the cycle
+  the previous symbol appeared on, or after a reset, or -- an EOP only, and never twice
+  without an ack between -- when no ack had reached the pin by 3 cycles before it appears
+  and ``timeout`` cycles have passed (the recovery EOP; the 3 cycles are the ack
+  synchroniser and the deciding edge, finding F2). Against a far end that acks each symbol
+  once within 2 cycles, 30 cycles: ``timeout`` never rises. What goes out (20 cycles,
+  40-bit packets; 45 cycles and 72-bit packets with NPOD_FORMAL_DEEP=1): the nibbles of
+  the accepted packet in order (header with odd parity over the whole packet, the payload
+  flag, bits 7:2 zero; key; payload), then EOP; an early EOP only as a recovery (then the
+  packet again from its first nibble) or after a reset (then the packet is forgotten).
+* Receiver, against a far end that keeps the protocol (it sends any symbol of the code in
+  any order -- early and missing EOPs, bad parity and headers -- once the ack of the last
+  one has come, as soon as the next cycle), consumer ready, 30 cycles: every symbol is
+  acked within 8 cycles of appearing (or of the end of a reset: the ready transition acks
+  the symbol on the wires), and the ack never moves while the far end waits for nothing,
+  but within 4 cycles of a reset. Against a far end that breaks the protocol (any wires,
+  any timing: glitches, lone wires, illegal symbols, symbols without acks) and then holds
+  still for timeout + 10 cycles and keeps it, 40 cycles: the same from then on, so the
+  receiver never locks up. These two assume the far end's first symbol comes at least 3
+  cycles after a reset; from the first cycle it fails today (finding F3, strict xfail).
+  With NPOD_FORMAL_DEEP=1, 60 cycles and a consumer that may hold it off: every packet
+  delivered is, in order and once, a good packet the far end sent whole between two EOPs
+  (10 nibbles, or 18 with the payload flag; odd parity; multicast, not emergency routed;
+  key in the filter), none sent after a reset cut into it, and no good packet is lost.
+
+Findings (counterexamples in words in the xfail tests' docstrings) F1 (AER in), F2, F3.
 """
 
 import os
