@@ -32,8 +32,7 @@ keeps the 4-phase protocol at any speed (REQ falls only once ACK was seen releas
 only once ACK was seen asserted, data held from REQ falling until ACK was seen) and any
 consumer: every event delivered is the data of the request in flight, once, in order, and
 no request is acked before it is delivered (k-induction, depth 6, no reset: with a reset
-this fails, finding F1 in /work/notes/formal-findings.md, kept as a strict xfail bounded
-check). Against a far end that does anything at all, resets anywhere: ACK follows REQ
+this fails, kept as a strict xfail bounded check). Against a far end that does anything at all, resets anywhere: ACK follows REQ
 within the synchroniser's latency (3 cycles; 1 without it) while the consumer is ready, so
 the block never locks up (k-induction, depth 6). A transfer in a reset cycle does not
 count: the consumer is reset with the block.
@@ -50,7 +49,8 @@ invariants over the blocks' insides).
   the previous symbol appeared on, or after a reset, or -- an EOP only, and never twice
   without an ack between -- when no ack had reached the pin by 3 cycles before it appears
   and ``timeout`` cycles have passed (the recovery EOP; the 3 cycles are the ack
-  synchroniser and the deciding edge, finding F2). Against a far end that acks each symbol
+  synchroniser and the deciding edge: an ack in the timeout's last 3 cycles at the pin
+  does not stop the recovery, harmless at the board's 100 us). Against a far end that acks each symbol
   once within 2 cycles, 30 cycles: ``timeout`` never rises. What goes out (20 cycles,
   40-bit packets; 45 cycles and 72-bit packets with NPOD_FORMAL_DEEP=1): the nibbles of
   the accepted packet in order (header with odd parity over the whole packet, the payload
@@ -65,13 +65,13 @@ invariants over the blocks' insides).
   any timing: glitches, lone wires, illegal symbols, symbols without acks) and then holds
   still for timeout + 10 cycles and keeps it, 40 cycles: the same from then on, so the
   receiver never locks up. These two assume the far end's first symbol comes at least 3
-  cycles after a reset; from the first cycle it fails today (finding F3, strict xfail).
+  cycles after a reset; from the first cycle it fails today (a strict xfail).
   With NPOD_FORMAL_DEEP=1, 60 cycles and a consumer that may hold it off: every packet
   delivered is, in order and once, a good packet the far end sent whole between two EOPs
   (10 nibbles, or 18 with the payload flag; odd parity; multicast, not emergency routed;
   key in the filter), none sent after a reset cut into it, and no good packet is lost.
 
-Findings (counterexamples in words in the xfail tests' docstrings) F1 (AER in), F2, F3.
+The counterexamples of the strict xfails are told in words in their docstrings.
 """
 
 import os
