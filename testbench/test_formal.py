@@ -387,7 +387,7 @@ class TxProps(Elaboratable):
                      age.eq(Mux(sent, 1, Mux(age == 63, 63, age + 1)))]
         # The timeout can only count an ack that has come through the 2-flop synchroniser
         # to the edge that decides: one at the pin 3 cycles before the recovery EOP
-        # appears (see finding F2 in the module docstring).
+        # appears (see the module docstring).
         tr1 = Signal(reset_less=True)
         tr2 = Signal(reset_less=True)
         tr3 = Signal(reset_less=True)
