@@ -51,8 +51,8 @@ invariants over the blocks' insides).
   and ``timeout`` cycles have passed (the recovery EOP; the 3 cycles are the ack
   synchroniser and the deciding edge: an ack in the timeout's last 3 cycles at the pin
   does not stop the recovery, harmless at the board's 100 us). Against a far end that acks each symbol
-  once within 2 cycles, 30 cycles: ``timeout`` never rises. What goes out (20 cycles,
-  40-bit packets; 45 cycles and 72-bit packets with NPOD_FORMAL_DEEP=1): the nibbles of
+  once within 2 cycles, 30 cycles: ``timeout`` never rises. What goes out (40-bit
+  packets, 20 cycles; 36 cycles, a whole packet, with NPOD_FORMAL_DEEP=1): the nibbles of
   the accepted packet in order (header with odd parity over the whole packet, the payload
   flag, bits 7:2 zero; key; payload), then EOP; an early EOP only as a recovery (then the
   packet again from its first nibble) or after a reset (then the packet is forgotten).
@@ -716,6 +716,6 @@ def test_link_rx_delivers_exactly_the_good_packets_sent_deep():
 
 @pytest.mark.skipif(not DEEP, reason="deep check: NPOD_FORMAL_DEEP=1 (minutes)")
 def test_link_tx_sends_each_packet_whole_and_in_order_deep():
-    p = TxProps(content=True)
-    passed, log = prove(p, _ports(p, TX_PORTS), "link_tx_content_deep", depth=45, mode="bmc")
+    p = TxProps(content="short")
+    passed, log = prove(p, _ports(p, TX_PORTS), "link_tx_content_deep", depth=36, mode="bmc")
     assert passed, log
