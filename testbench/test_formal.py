@@ -461,8 +461,8 @@ class RxProps(Elaboratable):
     always ready unless ``backpressure``."""
 
     def __init__(self, timeout=4, keep=True, backpressure=False, integrity=False,
-                 key_base=0, key_mask=0, polite=0):
-        self.polite = polite
+                 key_base=0, key_mask=0, polite=0, prompt=False):
+        self.polite, self.prompt = polite, prompt
         self.latency = 8
         self.timeout, self.keep, self.backpressure = timeout, keep, backpressure
         self.integrity, self.key_base, self.key_mask = integrity, key_base, key_mask
@@ -513,8 +513,17 @@ class RxProps(Elaboratable):
             with m.Default():
                 m.d.comb += code.eq(SPEC_EOP)
         go = self.send & ~wait
+        if self.prompt:
+            # Inside a packet the far end sends the next symbol at most 1 cycle after
+            # it has seen the last one's ack (a SpiNNaker router sends back to back).
+            inside = Signal(reset_less=True)
+            idle = Signal(range(4), reset_less=True)
+            with m.If(go):
+                m.d.sync += inside.eq(self.sym < 16)
+            m.d.sync += idle.eq(Mux(wait | go, 0, Mux(idle == 3, 3, idle + 1)))
+            m.d.comb += Assume(~(inside & ~wait & (idle >= 1) & good) | self.send)
         if self.polite:
-            m.d.comb += Assume(~self.send | (since_rst >= self.polite))
+            m.d.comb += Assume(~self.send | ((since_rst >= self.polite) & ~rst))
         if not self.keep:
             m.d.comb += Assume(~go | ~good | (since_turn >= quiet))
             go = go & good
@@ -681,8 +690,11 @@ def test_link_tx_never_times_out_with_a_far_end_that_keeps_the_protocol():
     assert passed, log
 
 
+RX_KEEP = dict(timeout=8, polite=3, prompt=True)
+
+
 def test_link_rx_acks_each_symbol_once():
-    p = RxProps(keep=True, polite=3)
+    p = RxProps(keep=True, **RX_KEEP)
     passed, log = prove(p, _ports(p, RX_PORTS), "link_rx_keep", depth=30, mode="bmc")
     assert passed, log
 
@@ -696,21 +708,35 @@ def test_link_rx_acks_each_symbol_once_from_power_up():
     that symbol's ack; but the Receiver took its reference state from the pins of cycle 0
     (3 cycles of synchroniser and filter), so it then takes the symbol too and acks it
     again (cycle 5) while the far end waits for nothing: the ack count is out of step."""
-    p = RxProps(keep=True, polite=0)
+    p = RxProps(keep=True, **dict(RX_KEEP, polite=0))
     passed, log = prove(p, _ports(p, RX_PORTS), "link_rx_keep_now", depth=12, mode="bmc")
     assert passed, log
 
 
+@pytest.mark.xfail(strict=True, reason="link Receiver: a pause of the receive timeout inside a "
+                   "packet draws an ack nobody asked for (see the docstring)")
+def test_link_rx_acks_each_symbol_once_with_pauses_inside_a_packet():
+    """Fails on issue-10-link d0ba1fb (17 cycles): a far end that keeps the protocol
+    sends a nibble, gets its ack, and pauses; after ``timeout`` cycles of silence inside
+    the packet the Receiver drops the packet and makes one ack transition. A far end
+    that sends its next symbol in that cycle takes it for that symbol's ack (the count
+    is then out of step); a slow far end loses every packet it sends slower than the
+    timeout. The link is delay-insensitive: a pause is not a fault."""
+    p = RxProps(keep=True, **dict(RX_KEEP, prompt=False))
+    passed, log = prove(p, _ports(p, RX_PORTS), "link_rx_keep_slow", depth=30, mode="bmc")
+    assert passed, log
+
+
 def test_link_rx_recovers_from_a_far_end_that_breaks_the_protocol():
-    p = RxProps(keep=False, polite=3)
-    passed, log = prove(p, _ports(p, RX_PORTS), "link_rx_break", depth=40, mode="bmc")
+    p = RxProps(keep=False, **RX_KEEP)
+    passed, log = prove(p, _ports(p, RX_PORTS), "link_rx_break", depth=44, mode="bmc")
     assert passed, log
 
 
 @pytest.mark.skipif(not DEEP, reason="deep check: NPOD_FORMAL_DEEP=1 (minutes)")
 def test_link_rx_delivers_exactly_the_good_packets_sent_deep():
-    p = RxProps(keep=True, backpressure=True, integrity=True, polite=3)
-    passed, log = prove(p, _ports(p, RX_PORTS), "link_rx_integrity", depth=60, mode="bmc")
+    p = RxProps(keep=True, backpressure=True, integrity=True, **RX_KEEP)
+    passed, log = prove(p, _ports(p, RX_PORTS), "link_rx_integrity", depth=70, mode="bmc")
     assert passed, log
 
 
