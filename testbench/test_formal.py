@@ -37,11 +37,13 @@ within the synchroniser's latency (3 cycles; 1 without it) while the consumer is
 the block never locks up (k-induction, depth 6). A transfer in a reset cycle does not
 count: the consumer is reset with the block.
 
-The SpiNNaker link (``spinnlink.Transmitter`` and ``Receiver``; timeouts of 4 cycles, the
-property reads the code from docs/spec.md §5.2's table, not from ``spinnlink.CODE``). All
-bounded checks from power-up, resets anywhere: k-induction does not close on them (the
-ack synchroniser, the timeout and quiet counters and the packet in flight would need
-invariants over the blocks' insides).
+The SpiNNaker link (``spinnlink.Transmitter`` and ``Receiver``; timeouts of 4 cycles for
+the transmitter, 8 for the receiver -- more than its round trip, so that a far end that
+answers at once never meets the receiver's silence timeout; the properties read the code
+from docs/spec.md §5.2's table, not from ``spinnlink.CODE``). All bounded checks from
+power-up, resets anywhere: k-induction does not close on them (the ack synchroniser, the
+timeout and quiet counters and the packet in flight would need invariants over the
+blocks' insides).
 
 * Transmitter, against an ack wire that does anything (a far end that keeps the protocol
   is one case of it), 30 cycles: the wires change only by exactly one symbol of the code
@@ -50,26 +52,33 @@ invariants over the blocks' insides).
   without an ack between -- when no ack had reached the pin by 3 cycles before it appears
   and ``timeout`` cycles have passed (the recovery EOP; the 3 cycles are the ack
   synchroniser and the deciding edge: an ack in the timeout's last 3 cycles at the pin
-  does not stop the recovery, harmless at the board's 100 us). Against a far end that acks each symbol
-  once within 2 cycles, 30 cycles: ``timeout`` never rises. What goes out (40-bit
-  packets, 20 cycles; 36 cycles, a whole packet, with NPOD_FORMAL_DEEP=1): the nibbles of
-  the accepted packet in order (header with odd parity over the whole packet, the payload
-  flag, bits 7:2 zero; key; payload), then EOP; an early EOP only as a recovery (then the
-  packet again from its first nibble) or after a reset (then the packet is forgotten).
+  does not stop the recovery, harmless at the board's 100 us). Against a far end that
+  acks each symbol once within 2 cycles (timeout 6), 30 cycles: ``timeout`` never rises.
+  What goes out (40-bit packets, 20 cycles; 36 cycles, one whole packet, with
+  NPOD_FORMAL_DEEP=1): the nibbles of the accepted packet in order (header with odd
+  parity over the whole packet, the payload flag, bits 7:2 zero; key), then EOP; an early
+  EOP only as a recovery (then the packet again from its first nibble) or after a reset
+  (then the packet is forgotten).
 * Receiver, against a far end that keeps the protocol (it sends any symbol of the code in
   any order -- early and missing EOPs, bad parity and headers -- once the ack of the last
-  one has come, as soon as the next cycle), consumer ready, 30 cycles: every symbol is
-  acked within 8 cycles of appearing (or of the end of a reset: the ready transition acks
-  the symbol on the wires), and the ack never moves while the far end waits for nothing,
-  but within 4 cycles of a reset. Against a far end that breaks the protocol (any wires,
-  any timing: glitches, lone wires, illegal symbols, symbols without acks) and then holds
-  still for timeout + 10 cycles and keeps it, 40 cycles: the same from then on, so the
-  receiver never locks up. These two assume the far end's first symbol comes at least 3
-  cycles after a reset; from the first cycle it fails today (a strict xfail).
-  With NPOD_FORMAL_DEEP=1, 60 cycles and a consumer that may hold it off: every packet
-  delivered is, in order and once, a good packet the far end sent whole between two EOPs
-  (10 nibbles, or 18 with the payload flag; odd parity; multicast, not emergency routed;
-  key in the filter), none sent after a reset cut into it, and no good packet is lost.
+  one has come; inside a packet at most 1 cycle after it saw that ack, as a router sends
+  back to back; its first symbol at least 3 cycles after a reset), consumer ready, 30
+  cycles: every symbol is acked within 8 cycles of appearing (or of the end of a reset:
+  the ready transition acks the symbol on the wires), and the ack never moves while the
+  far end waits for nothing, but within 4 cycles of a reset. Against a far end that
+  breaks the protocol (any wires, any timing: glitches, lone wires, illegal symbols,
+  symbols without acks) and then holds still for 2 timeouts + 10 cycles and keeps it, 52
+  cycles: the same from then on, so the receiver never locks up. (It needs the two
+  timeouts: a lone wire left by the garbage is taken after one, as an illegal symbol
+  that begins a packet, and that packet is dropped after a second of silence, each with
+  an ack; a shorter wait fails.) Two strict xfails: a
+  far end's first symbol within 3 cycles of a reset, and a far end that pauses inside a
+  packet for the receive timeout, each draw an ack nobody asked for.
+  With NPOD_FORMAL_DEEP=1 (70 cycles, one whole packet; slow: not yet run to its end on
+  this design), a consumer that may hold the receiver off: every packet delivered is, in
+  order and once, a good packet the far end sent whole between two EOPs (10 nibbles, or
+  18 with the payload flag; odd parity; multicast, not emergency routed; key in the
+  filter), none that a reset cut into, and no good packet is lost.
 
 The counterexamples of the strict xfails are told in words in their docstrings.
 """
@@ -496,7 +505,7 @@ class RxProps(Elaboratable):
         # keeps the protocol from there.
         good = Signal(init=int(self.keep), reset_less=True)
         since_turn = Signal(range(64), init=63 if self.keep else 0, reset_less=True)
-        quiet = self.timeout + self.latency + 2
+        quiet = 2 * self.timeout + self.latency + 2   # a lone-wire and a silence timeout
         m.d.sync += [good.eq(good | self.turn),
                      since_turn.eq(Mux(good, Mux(since_turn == 63, 63, since_turn + 1), 0))]
         # The far end: its wires and whether it waits for an ack (not reset: a reset of
@@ -703,7 +712,7 @@ def test_link_rx_acks_each_symbol_once():
                    "reset is acked by the ready transition and again when taken (see the "
                    "docstring)")
 def test_link_rx_acks_each_symbol_once_from_power_up():
-    """Fails on issue-10-link 5c7e007 (6 cycles): the far end sends its first symbol at
+    """Fails on issue-10-link d0ba1fb (6 cycles): the far end sends its first symbol at
     power-up; the ready transition (cycle 3) comes after it, so the far end takes it for
     that symbol's ack; but the Receiver took its reference state from the pins of cycle 0
     (3 cycles of synchroniser and filter), so it then takes the symbol too and acks it
@@ -729,7 +738,7 @@ def test_link_rx_acks_each_symbol_once_with_pauses_inside_a_packet():
 
 def test_link_rx_recovers_from_a_far_end_that_breaks_the_protocol():
     p = RxProps(keep=False, **RX_KEEP)
-    passed, log = prove(p, _ports(p, RX_PORTS), "link_rx_break", depth=44, mode="bmc")
+    passed, log = prove(p, _ports(p, RX_PORTS), "link_rx_break", depth=52, mode="bmc")
     assert passed, log
 
 
