@@ -708,15 +708,18 @@ def test_link_rx_acks_each_symbol_once():
     assert passed, log
 
 
-@pytest.mark.xfail(strict=True, reason="link Receiver: a symbol sent in the 3 cycles after a "
-                   "reset is acked by the ready transition and again when taken (see the "
+@pytest.mark.xfail(strict=True, reason="link Receiver: a symbol sent in the cycle the ready "
+                   "transition reaches the pin is acked by it and again when taken (see the "
                    "docstring)")
 def test_link_rx_acks_each_symbol_once_from_power_up():
-    """Fails on issue-10-link d0ba1fb (6 cycles): the far end sends its first symbol at
-    power-up; the ready transition (cycle 3) comes after it, so the far end takes it for
-    that symbol's ack; but the Receiver took its reference state from the pins of cycle 0
-    (3 cycles of synchroniser and filter), so it then takes the symbol too and acks it
-    again (cycle 5) while the far end waits for nothing: the ack count is out of step."""
+    """Fails on issue-10-link 133cbfd (7 cycles): the ready transition is made at the
+    edge of cycle 2 and is at the pin in cycle 3; a far end sends an EOP at the same edge
+    (on the wires in cycle 3), samples the ack after it and takes the transition for its
+    symbol's ack (they crossed on the cable; our Transmitter counts it so too). The
+    Receiver absorbs the pins of cycles 0-2 only (3 cycles of synchroniser and filter
+    after the transition), so it takes the EOP in cycle 6 and acks it again while the far
+    end waits for nothing: the ack count is out of step. (On 5c7e007 the window was 3
+    cycles.) Absorbing one cycle more makes it pass."""
     p = RxProps(keep=True, **dict(RX_KEEP, polite=0))
     passed, log = prove(p, _ports(p, RX_PORTS), "link_rx_keep_now", depth=12, mode="bmc")
     assert passed, log
