@@ -72,8 +72,8 @@ blocks' insides).
   timeouts: a lone wire left by the garbage is taken after one, as an illegal symbol
   that begins a packet, and that packet is dropped after a second of silence, each with
   an ack; a shorter wait fails.) Two strict xfails: a
-  far end's first symbol within 3 cycles of a reset, and a far end that pauses inside a
-  packet for the receive timeout, each draw an ack nobody asked for.
+  far end's first symbol in the cycle the ready transition reaches the pin, and a far end
+  that pauses inside a packet for the receive timeout, each draw an ack nobody asked for.
   With NPOD_FORMAL_DEEP=1 (70 cycles, one whole packet; slow: not yet run to its end on
   this design), a consumer that may hold the receiver off: every packet delivered is, in
   order and once, a good packet the far end sent whole between two EOPs (10 nibbles, or
