@@ -48,17 +48,17 @@ blocks' insides).
 * Transmitter, against an ack wire that does anything (a far end that keeps the protocol
   is one case of it), 30 cycles: the wires change only by exactly one symbol of the code
   at a time, and a symbol goes out only after an ack transition at the pin from the cycle
-  the previous symbol appeared on, or after a reset, or -- an EOP only, and never twice
-  without an ack between -- when no ack had reached the pin by 3 cycles before it appears
-  and ``timeout`` cycles have passed (the recovery EOP; the 3 cycles are the ack
+  the previous symbol appeared on, or after a reset, or -- the recovery: an EOP, or
+  symbol 0 (the filler) right after an EOP -- when no ack had reached the pin by 3 cycles
+  before it appears and ``timeout`` cycles have passed (the 3 cycles are the ack
   synchroniser and the deciding edge: an ack in the timeout's last 3 cycles at the pin
   does not stop the recovery, harmless at the board's 100 us). Against a far end that
   acks each symbol once within 2 cycles (timeout 6), 30 cycles: ``timeout`` never rises.
   What goes out (40-bit packets, 20 cycles; 36 cycles, one whole packet, with
   NPOD_FORMAL_DEEP=1): the nibbles of the accepted packet in order (header with odd
   parity over the whole packet, the payload flag, bits 7:2 zero; key), then EOP; an early
-  EOP only as a recovery (then the packet again from its first nibble) or after a reset
-  (then the packet is forgotten).
+  EOP only as a recovery (timeout, or after a filler; then the packet again from its
+  first nibble) or after a reset (then the packet is forgotten).
 * Receiver, against a far end that keeps the protocol (it sends any symbol of the code in
   any order -- early and missing EOPs, bad parity and headers -- once the ack of the last
   one has come; inside a packet at most 1 cycle after it saw that ack, as a router sends
@@ -403,11 +403,17 @@ class TxProps(Elaboratable):
         acked_vis = Signal(reset_less=True)
         m.d.sync += [tr1.eq(ack_tr), tr2.eq(tr1), tr3.eq(tr2),
                      acked_vis.eq(Mux(sent, 0, acked_vis | (tr3 & (age >= 3))))]
-        overdue = ~acked_vis & (age >= self.timeout) & ~recovered
+        overdue = ~acked_vis & (age >= self.timeout)
         by_ack = acked | rst_since
+        # Recovery symbols (each after a timeout without an ack): an EOP, or -- only right
+        # after an EOP that got no ack -- the filler, symbol 0 (so they alternate).
+        fresh = Signal(reset_less=True)          # a packet was taken in the last cycle:
+        m.d.sync += fresh.eq(p.valid & p.ready)  # this symbol is its first
+        filler = overdue & recovered & (d == SPEC_CODE[0]) & ~fresh
         with m.If(sent):
-            m.d.comb += Assert(by_ack | (is_eop & overdue))
-            m.d.sync += recovered.eq(~by_ack)
+            m.d.comb += Assert(by_ack | (is_eop & overdue) | filler)
+            m.d.sync += recovered.eq(is_eop)
+        in_recovery = Signal(reset_less=True)    # since a recovery symbol, before the resend
 
         # (T3) what goes out: the nibbles of the accepted packet in order (header with odd
         # parity over the whole packet, its payload flag, bits 7:2 zero; key; payload if
@@ -426,15 +432,18 @@ class TxProps(Elaboratable):
         inpkt = Signal(reset_less=True)        # a packet was accepted and not ended
         idx = Signal(range(19), reset_less=True)
         want = code_of(m, exp.word_select(idx, 4), "want")
-        with m.If(sent & is_data):
+        with m.If(sent & is_data & filler):
+            m.d.sync += in_recovery.eq(1)
+        with m.Elif(sent & is_data):
             m.d.comb += [Assert(inpkt), Assert(idx < exp_len), Assert(d == want)]
-            m.d.sync += idx.eq(idx + 1)
+            m.d.sync += [idx.eq(idx + 1), in_recovery.eq(0)]
         with m.If(sent & is_eop):
-            with m.If(inpkt & (idx == exp_len)):
+            with m.If(inpkt & (idx == exp_len) & ~in_recovery):
                 m.d.sync += inpkt.eq(0)
             with m.Else():
-                m.d.comb += Assert(overdue | rst_since)
-                m.d.sync += idx.eq(0)
+                # early: a recovery (by timeout, or the EOP after a filler) or a reset
+                m.d.comb += Assert(overdue | rst_since | in_recovery)
+                m.d.sync += [idx.eq(0), in_recovery.eq(1)]
                 with m.If(rst_since):
                     m.d.sync += inpkt.eq(0)
         # A reset forgets the packet; the symbol decided in the reset cycle (it appears
