@@ -32,8 +32,8 @@ keeps the 4-phase protocol at any speed (REQ falls only once ACK was seen releas
 only once ACK was seen asserted, data held from REQ falling until ACK was seen) and any
 consumer: every event delivered is the data of the request in flight, once, in order, and
 no request is acked before it is delivered (k-induction, depth 6, no reset: with a reset
-this fails, kept as a strict xfail bounded check). Against a far end that does anything at all, resets anywhere: ACK follows REQ
-within the synchroniser's latency (3 cycles; 1 without it) while the consumer is ready, so
+this fails, kept as a strict xfail bounded check). Against a far end that does anything
+at all, resets anywhere: ACK follows REQ within the synchroniser's latency (3 cycles; 1 without it) while the consumer is ready, so
 the block never locks up (k-induction, depth 6). A transfer in a reset cycle does not
 count: the consumer is reset with the block.
 
@@ -71,9 +71,10 @@ blocks' insides).
   cycles: the same from then on, so the receiver never locks up. (It needs the two
   timeouts: a lone wire left by the garbage is taken after one, as an illegal symbol
   that begins a packet, and that packet is dropped after a second of silence, each with
-  an ack; a shorter wait fails.) Two strict xfails: a
-  far end's first symbol in the cycle the ready transition reaches the pin, and a far end
-  that pauses inside a packet for the receive timeout, each draw an ack nobody asked for.
+  an ack; a shorter wait fails.) Without the 3-cycle
+  assumption, from power-up, 12 cycles: the same (this found a symbol that crossed the
+  ready transition acked twice, now fixed). A strict xfail: a far end that pauses inside
+  a packet for the receive timeout draws an ack nobody asked for.
   With NPOD_FORMAL_DEEP=1 (70 cycles, one whole packet; slow: not yet run to its end on
   this design), a consumer that may hold the receiver off: every packet delivered is, in
   order and once, a good packet the far end sent whole between two EOPs (10 nibbles, or
@@ -717,18 +718,12 @@ def test_link_rx_acks_each_symbol_once():
     assert passed, log
 
 
-@pytest.mark.xfail(strict=True, reason="link Receiver: a symbol sent in the cycle the ready "
-                   "transition reaches the pin is acked by it and again when taken (see the "
-                   "docstring)")
 def test_link_rx_acks_each_symbol_once_from_power_up():
-    """Fails on issue-10-link 133cbfd (7 cycles): the ready transition is made at the
-    edge of cycle 2 and is at the pin in cycle 3; a far end sends an EOP at the same edge
-    (on the wires in cycle 3), samples the ack after it and takes the transition for its
-    symbol's ack (they crossed on the cable; our Transmitter counts it so too). The
-    Receiver absorbs the pins of cycles 0-2 only (3 cycles of synchroniser and filter
-    after the transition), so it takes the EOP in cycle 6 and acks it again while the far
-    end waits for nothing: the ack count is out of step. (On 5c7e007 the window was 3
-    cycles.) Absorbing one cycle more makes it pass."""
+    """The far end may send its first symbol from power-up, in any cycle around the ready
+    transition. This found (issue-10-link 5c7e007, then 133cbfd, fixed in ca86e16) that a
+    symbol crossing the ready transition on the cable was acked by it and again when
+    taken: the Receiver's reference state must include the pins up to the cycle the
+    transition is at the pin."""
     p = RxProps(keep=True, **dict(RX_KEEP, polite=0))
     passed, log = prove(p, _ports(p, RX_PORTS), "link_rx_keep_now", depth=12, mode="bmc")
     assert passed, log
