@@ -193,18 +193,18 @@ class Receiver(wiring.Component):
         # since the reset began; it follows REQ through the reset (the synchroniser runs
         # on), so a sender idle during the reset is served at once after it. Until armed,
         # a request is acked and dropped, never delivered.
-        armed = Signal(reset_less=True)
+        armed = Signal(init=1, reset_less=True)    # at power-up the bus is idle
         with m.If(ResetSignal() | ~armed):
             m.d.sync += armed.eq(req)
-        with m.If(~armed & ~req):
-            m.d.sync += self.aer.ack_n.eq(0)           # the request in flight: dropped
         m.d.comb += [
             self.events.payload.eq(self.aer.data),
             self.events.valid.eq(armed & ~req & self.aer.ack_n),
         ]
         with m.If(self.events.valid & self.events.ready):
             m.d.sync += self.aer.ack_n.eq(0)
-        with m.Elif(armed & req):
+        with m.Elif(~armed & ~req):
+            m.d.sync += self.aer.ack_n.eq(0)           # the request in flight: dropped
+        with m.Elif(req):
             m.d.sync += self.aer.ack_n.eq(1)
         return m
 

@@ -31,8 +31,10 @@ AER in (``aer.Receiver``, with and without its REQ synchroniser), against a far 
 keeps the 4-phase protocol at any speed (REQ falls only once ACK was seen released, rises
 only once ACK was seen asserted, data held from REQ falling until ACK was seen) and any
 consumer: every event delivered is the data of the request in flight, once, in order, and
-no request is acked before it is delivered (k-induction, depth 6, no reset: with a reset
-this fails, kept as a strict xfail bounded check). Against a far end that does anything
+no request is acked before it is delivered (k-induction, depth 6, no reset); with resets
+anywhere the same, but that a request held across a reset is acked and dropped (bounded,
+20 cycles; this check found that a reset invented an event, fixed in ``aer.Receiver``;
+with the synchroniser a new request just after a reset can still be lost: a strict xfail). Against a far end that does anything
 at all, resets anywhere: ACK follows REQ within the synchroniser's latency (3 cycles; 1 without it) while the consumer is ready, so
 the block never locks up (k-induction, depth 6). A transfer in a reset cycle does not
 count: the consumer is reset with the block.
@@ -293,20 +295,41 @@ class AerInProps(Elaboratable):
         with m.If(fall):
             m.d.sync += req_data.eq(data)
         m.d.sync += done.eq(cur_done | delivered)
+        # A request in flight at a reset (`crossed`) may be acked and dropped: the Receiver
+        # cannot know whether it delivered it before the reset. One that was delivered, or
+        # whose ACK the far end saw, before the reset (`stale`: its data may have changed
+        # since) must never be delivered.
+        if self.resets:
+            crossed = Signal(reset_less=True)
+            stale = Signal(reset_less=True)
+            with m.If(rst & ~req):
+                m.d.sync += crossed.eq(1)          # (also a request begun in a reset)
+                with m.If(done | seen_ack | ~ack):
+                    m.d.sync += stale.eq(1)
+            with m.Elif(fall):
+                m.d.sync += [crossed.eq(0), stale.eq(0)]
+        else:
+            crossed = stale = C(0)
+        crossed = crossed & ~fall              # a request that falls now is a new one
+        stale = stale & ~fall
         if self.keep:
             with m.If(delivered):
                 # The data of the request in flight, while the far end still holds it,
-                # and only once.
+                # and only once; never again after a reset.
                 m.d.comb += [Assert(~req & ~seen_ack), Assert(dut.events.payload == cur_data),
-                             Assert(~cur_done)]
+                             Assert(~cur_done), Assert(~stale)]
             with m.If(~req & ~ack):
-                m.d.comb += Assert(cur_done | delivered)   # never acked before delivery
+                # never acked before delivery (but for a dropped request)
+                m.d.comb += Assert(cur_done | delivered | crossed)
             # ... and acked from then until the far end withdraws it; the far end has
             # seen an ACK only for a delivered request (these also make the induction
             # close: they rule out unreachable states that the proof would start from).
-            m.d.comb += [Assert(~(~req & cur_done) | ~ack),
-                         Assert(~(~req & seen_ack) | cur_done),
-                         Assert(~(req & ~ack) | ~seen_rel),
+            m.d.comb += [Assert(~(~req & cur_done) | ~ack | crossed),
+                         Assert(~(~req & seen_ack) | cur_done | crossed),
+                         # (after a reset the synchroniser may still show a request
+                         # the far end has withdrawn: it is acked late, and released
+                         # once REQ shows high; an idle far end waits for that)
+                         Assert(~(req & ~ack) | ~seen_rel | crossed),
                          Assert(~(~past_req & ~seen_ack) | (past_data == req_data))]
             # An event is offered only for a request in flight, not yet delivered, that
             # the synchroniser has shown for its whole depth.
@@ -658,18 +681,27 @@ def test_aer_in_delivers_each_request_once_in_order(synchronise):
     assert passed, log
 
 
-@pytest.mark.xfail(strict=True, reason="AER in: a reset mid-handshake re-delivers the request, "
-                   "with data the far end may already have changed (see the docstring)")
-@pytest.mark.parametrize("synchronise", [True, False])
+@pytest.mark.parametrize("synchronise", [
+    pytest.param(True, marks=pytest.mark.xfail(strict=True, reason=(
+        "AER in with its REQ synchroniser: a request begun within the synchroniser's "
+        "depth after a reset can take the ACK meant to drop the old one (lost, not "
+        "invented); see the docstring"))),
+    False])
 def test_aer_in_delivers_each_request_once_with_resets_anywhere(synchronise):
-    """Fails today (4 cycles): the far end lowers REQ, the Receiver delivers and asserts
-    ACK, the far end sees it and changes data (allowed once ACKed) before raising REQ; a
-    reset in that cycle releases ACK, and the Receiver, seeing REQ low and ACK high,
-    delivers the new data -- an event no request carried. With its synchroniser it does so
-    even after REQ rose (the synchroniser, not reset, shows the old REQ for 2 cycles). In
-    the top both ends of this hop share one reset; the block at pins does not. A fix:
-    after a reset, hold ACK asserted without delivering until REQ is seen released (a
-    request in flight at the reset is then dropped, never invented)."""
+    """With resets anywhere: nothing is ever delivered but the data of the request in
+    flight, once, and a request held across a reset is acked and dropped, never delivered.
+    This failed (4 cycles) before the Receiver waited for REQ released after a reset: the
+    far end lowers REQ, the Receiver delivers and asserts ACK, the far end sees it and
+    changes data (allowed once ACKed) before raising REQ; a reset in that cycle released
+    ACK, and the Receiver, seeing REQ low and ACK high, delivered the new data -- an event
+    no request carried (with its synchroniser even after REQ rose).
+
+    Still open with the synchroniser (strict xfail, 6 cycles): the far end raises REQ
+    just after the reset and lowers it again for a new request within the synchroniser's
+    two cycles; the Receiver, still seeing the old low REQ, asserts ACK to drop the old
+    request, and the far end takes that ACK for its new one, which is lost (never
+    invented: nothing is delivered). The top's AER-in hop has no synchroniser (one clock,
+    one reset) and is proved."""
     p = AerInProps(synchronise, keep=True, resets=True)
     passed, log = prove(p, [p.req_n, p.data, p.ready], f"aer_in_reset_{synchronise:d}",
                         depth=20, mode="bmc")
