@@ -23,11 +23,25 @@ def default_out():
     return paths.build_dir("sim")
 
 
-def cosim_simulation(clk_hz=None, *, traced=False, opt="-O2", params=None, pgo=False):
-    """The co-simulation's :class:`Simulation` (the top, servo pins named by joint in the
-    waveforms), at ``clk_hz`` (default: the board's clock). ``pgo``: build with g++'s
-    profile-guided optimisation, profiled on 0.3 s of the run it is built for."""
-    cfg = Config() if clk_hz is None else Config(clk_hz=float(clk_hz))
+def top_config(clk_hz=None, time_scale_factor=keys.TIME_SCALE_FACTOR):
+    """The top as the co-simulation builds it: the board's, at ``clk_hz`` (default the
+    board's clock), with its gait pacing (``Config.gait_spacing_s``, ``gait_refresh_s``:
+    network ticks of wall time) scaled to the run's time_scale_factor, as a user running
+    the board at that factor would build it."""
+    scale = time_scale_factor / keys.TIME_SCALE_FACTOR
+    base = Config()
+    return Config(clk_hz=base.clk_hz if clk_hz is None else float(clk_hz),
+                  gait_spacing_s=base.gait_spacing_s * scale,
+                  gait_refresh_s=None if base.gait_refresh_s is None
+                  else base.gait_refresh_s * scale)
+
+
+def cosim_simulation(clk_hz=None, *, traced=False, opt="-O2", params=None, pgo=False,
+                     time_scale_factor=keys.TIME_SCALE_FACTOR):
+    """The co-simulation's :class:`Simulation` (the top of :func:`top_config`, servo pins
+    named by joint in the waveforms). ``pgo``: build with g++'s profile-guided
+    optimisation, profiled on 0.3 s of the run it is built for."""
+    cfg = top_config(clk_hz, time_scale_factor)
     profile = None
     if pgo:
         profile = {"test_module": "npod.sim.cosim",
@@ -79,7 +93,8 @@ def run_cosim(scenario_path, *, time_scale_factor=100, duration_s=None, seed=1,
     link_keys = {"gait_key": kc.key_base | kc.gait_base, "gait_mask": keys.GAIT.mask,
                  "rx_key_base": kc.rx_key_base, "rx_key_mask": kc.rx_key_mask}
     cfg, sim = cosim_simulation(clk_hz, traced=bool(windows) if traced is None else traced,
-                                opt=opt, pgo=pgo, params={
+                                opt=opt, pgo=pgo, time_scale_factor=time_scale_factor,
+                                params={
         "plan": p, "duration_s": duration, "seed": seed, "out": str(out),
         "windows": windows, "press": PRESS_S, "keys": link_keys,
         "spinn_ack_ps": int(spinn_ack_ns * 1000),
