@@ -22,12 +22,13 @@ help:
 	@echo "               e.g. SIM_ARGS=--fast: the top at 4.8 MHz, faster than robot real time)"
 	@echo "make test    - every test (cocotb under Verilator, the SNN, the co-simulation)"
 	@echo "make lint    - verilator --lint-only -Wall on the generated Verilog"
-	@echo "make report  - build/report/{latency.json,resources.json,modules.md,timing.json}"
+	@echo "make report  - build/report/{latency.json,resources.json,modules.md,timing.json,faults.json}"
 	@echo "make snn     - build/snn/: spikes, summary and rasters of the spiking CPG"
 	@echo "make spinnaker - build/spinnaker/: the sPyNNaker application for a real board, and its cfg"
 	@echo "make spinnaker-venv - $(SPVENV): sPyNNaker 1!7.4.1 (pinned) for dry runs and make test"
 	@echo "make bench   - build/bench/: speed of the SNN, and of the co-simulation against plain"
-	@echo "               C++ loops of the same top (interleaved rounds, CPU time, several minutes)"
+	@echo "               C++ loops of the same top (interleaved rounds, CPU time, several minutes);"
+	@echo "               then the fault campaign: 10,000 single faults, build/report/faults.json"
 	@echo "make bitstream - constraints, synthesis and checks; top.bit when openXC7 is installed"
 	@echo "make program CABLE=... - load top.bit with openFPGALoader"
 	@echo "make regress - make report, then compare with baseline.json (fails on a regression)"
@@ -83,9 +84,14 @@ snn: $(STAMP)
 spinnaker: $(STAMP)
 	$(VPY) -m npod.spinnaker
 
+# The long fault campaign (issue 10): 10,000 single faults on the whole top, a progress
+# line every 500; writes build/report/faults.json (FAULTS=, FAULT_SEED= to change it).
+FAULTS ?= 10000
+FAULT_SEED ?= 1
 bench: $(STAMP)
 	$(VPY) -m npod.snn.bench
 	$(VPY) -m npod.sim.benchmark
+	$(VPY) -m npod.testbench.faults --faults $(FAULTS) --seed $(FAULT_SEED)
 
 bitstream: $(STAMP)
 	exec $(VPY) -m npod.flow.bitstream

@@ -10,7 +10,10 @@ design, and writes:
 * ``build/report/modules.md`` -- both, side by side with the paper's table;
 * ``fulltop.json`` and ``blocks.png`` (:mod:`.fullreport`);
 * ``timing.json`` -- the 48 MHz clock's maximum frequency and critical path from the last
-  ``make bitstream`` that placed and routed (:mod:`.timing`), or ``"measured": false``.
+  ``make bitstream`` that placed and routed (:mod:`.timing`), or ``"measured": false``;
+* ``faults.json`` -- the fault campaign's figures per fault class (written by the test
+  of ``testbench/test_faults.py``, or by the long campaign of ``make bench``), kept and
+  shown here as a table in ``modules.md``.
 
 ``make regress`` then holds these numbers to ``baseline.json`` (:mod:`.baseline`).
 """
@@ -97,7 +100,8 @@ def _jobs(text):
 def main(argv=None):
     """Exit codes: 0 written; 1 a measurement is missing or a check failed (one line);
     2 wrong arguments. ``build/report`` is replaced whole when everything is written
-    (the tests' measurements in ``latency/`` and ``link/`` are kept), or not at all."""
+    (the tests' measurements in ``latency/``, ``link/`` and ``faults.json`` are kept), or
+    not at all."""
     parser = ArgumentParser(prog="python -m npod.flow.report",
                             description=__doc__.splitlines()[0],
                             epilog="exit codes: 0 written, 1 a measurement missing or a check "
@@ -115,7 +119,14 @@ def main(argv=None):
     resources = {k: {"luts": synth[k]["luts"], "ffs": synth[k]["ffs"],
                      "paper_luts": PAPER[k]["luts"], "paper_regs": PAPER[k]["regs"],
                      "carry4": synth[k]["carry4"]} for k in keys}
-    with paths.staged_dir(report, keep=("latency", "link")) as stage:
+    faults = report / "faults.json"
+    if not faults.is_file():
+        raise SystemExit("report: no fault campaign was run (build/report/faults.json): "
+                         "run the tests first (`make report` does)")
+    from ..testbench.faults import format_table
+    faults_md = ("\n## Fault campaign (issue 10)\n\n```\n" +
+                 format_table(json.loads(faults.read_text())) + "\n```\n")
+    with paths.staged_dir(report, keep=("latency", "link", "faults.json")) as stage:
         # Every field the test measured: the link adds both directions and its throughput.
         (stage / "latency.json").write_text(json.dumps(
             {k: latency[k] for k in keys}, indent=2) + "\n")
@@ -128,9 +139,11 @@ def main(argv=None):
         (stage / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")
         with (stage / "modules.md").open("a") as f:
             f.write("\n" + timing_md)
+            f.write(faults_md)
         print(timing_md)
+        print(faults_md)
     print(f"wrote {report}/latency.json, resources.json, modules.md, fulltop.json, "
-          f"timing.json, blocks.png")
+          f"timing.json, blocks.png (faults.json kept)")
     return 0
 
 

@@ -51,7 +51,7 @@ from collections import deque
 from pathlib import Path
 
 import cocotb
-from amaranth import Module, Value
+from amaranth import Module, Signal, Value
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 from cocotb.triggers import Event, First, ReadOnly, Timer
@@ -119,7 +119,7 @@ CLASSES = {
 #: What every class reports (``make report`` shows these).
 FIELDS = ("injected", "valid_packets", "lost", "phantom_commands", "stalls",
           "max_recovery_us", "gait_failures", "max_lost_per_fault", "duplicates",
-          "phantom_gaits", "missed")
+          "phantom_gaits", "phantom_events", "missed")
 
 
 def _now():
@@ -139,8 +139,11 @@ class FaultRig(wiring.Component):
         XORed onto the wire of that name between the top and the far end.
     top_tx_data : Out(7)
         The transmit wires as the top drives them, before the cable.
-    enables : Out(24)
-        The decoder's action enables (one-cycle pulse per servo command).
+    events : Out(8)
+        Counts the AER events that reach the pattern decoder (each one a servo command
+        if its address is below 24, else a count in the decoder's error LED).
+    event_addr : Out(16)
+        The address of the last of them.
     status : the top's status bits, whatever its layout.
     """
 
@@ -152,7 +155,8 @@ class FaultRig(wiring.Component):
             "tx": Out(Link), "rx": In(Link),
             "fault_tx_data": In(7), "fault_tx_ack": In(1),
             "fault_rx_data": In(7), "fault_rx_ack": In(1),
-            "top_tx_data": Out(7), "enables": Out(24), "status": Out(status),
+            "top_tx_data": Out(7), "events": Out(8), "event_addr": Out(16),
+            "status": Out(status),
         })
 
     def elaborate(self, platform):
@@ -167,8 +171,14 @@ class FaultRig(wiring.Component):
             top.rx.data.eq(self.rx.data ^ self.fault_rx_data),
             self.rx.ack.eq(top.rx.ack ^ self.fault_rx_ack),
             self.top_tx_data.eq(top.tx.data),
-            self.enables.eq(top.decoder.enables),
         ]
+        # Not reset: a reset of the top must not look like an event.
+        count = Signal(8, reset_less=True)
+        addr = Signal(16, reset_less=True)
+        ev = top.decoder.events
+        with m.If(ev.valid & ev.ready):
+            m.d.sync += [count.eq(count + 1), addr.eq(ev.payload)]
+        m.d.comb += [self.events.eq(count), self.event_addr.eq(addr)]
         return m
 
 
@@ -450,7 +460,8 @@ class Campaign:
                       "fault_rx_ack": 0}
         self.sent = []                  # every Sent
         self.recent = deque()           # Sent with an EOP within DELIVERY_PS
-        self.phantoms = []              # (ps, address)
+        self.phantoms = []              # (ps, address) of phantom servo commands
+        self.phantom_events = []        # (ps, address) of phantom unknown addresses
         self.duplicates = []            # (ps, address)
         self.deliveries = []            # (ps, Sent)
         self.leds_ps = 0                # when the LEDs last changed
@@ -478,20 +489,18 @@ class Campaign:
         if g is not None:
             self.far_gait, self.far_ps = g, _now()
 
-    async def _watch_enables(self):
+    async def _watch_events(self):
         dut = self.dut
         while True:
-            await dut.enables.value_change
+            await dut.events.value_change
             await ReadOnly()
-            bits = int(dut.enables.value)
             t = _now()
             while self.recent and self.recent[0].eops[-1] < t - DELIVERY_PS:
                 self.recent.popleft()
-            for a in range(24):
-                if bits >> a & 1:
-                    self._delivered(t, a)
+            self._delivered(t, int(dut.event_addr.value))
 
     def _delivered(self, t, a):
+        """Match an event to a valid packet sent with its address."""
         cands = [s for s in self.recent if s.address == a]
         fresh = [s for s in cands if s.valid and not s.delivered]
         if fresh:
@@ -499,8 +508,10 @@ class Campaign:
             self.deliveries.append((t, fresh[0]))
         elif any(s.valid for s in cands):
             self.duplicates.append((t, a))
+        elif a < keys.N_ADDRESSES:
+            self.phantoms.append((t, a))          # a servo moves: a phantom command
         else:
-            self.phantoms.append((t, a))
+            self.phantom_events.append((t, a))    # the decoder drops it, counts it
 
     async def _watch_leds(self):
         dut = self.dut
@@ -604,7 +615,7 @@ class Campaign:
         return masks, p.key & 0xffff
 
     async def inject(self, name):
-        """Inject one fault of ``name``; return (start_ps, end_ps, hit)."""
+        """Inject one fault of ``name``; return (start_ps, end_ps, hit, pressed)."""
         rng, dut, T = self.rng, self.dut, self.T
         direction = CLASSES[name][0]
         hit = True
@@ -653,20 +664,23 @@ class Campaign:
         end = _now()
         if press is not None:
             await press
-        return start, end, hit
+        return start, end, hit, press is not None
 
     async def reset_fpga(self, cycles):
         self.dut.rst.value = 1
         await Timer(cycles * self.T, "ps")
         self.dut.rst.value = 0
 
-    async def judge(self, end):
+    async def judge(self, end, pressed):
         """After a fault: when the far end holds the LEDs' gait, when the receive
         direction delivered again, and the check press. Returns a dict."""
         t_gait = t_rx = None
+        home = self.leds() == 3
         while _now() - end < CAP_PS:
-            if t_gait is None and (self.leds() == 3 or self.gait_held()):
+            if t_gait is None and self.leds() == 3:
                 t_gait = _now()
+            elif t_gait is None and self.gait_held():
+                t_gait = max(self.far_ps, end)
             if t_rx is None:
                 t_rx = self.rx_progress(end)
             if t_gait is not None and t_rx is not None:
@@ -679,15 +693,19 @@ class Campaign:
         t_check = None
         while t_led is not None and _now() - t_led < CAP_PS:
             if self.gait_held(since=t_led):
-                t_check = _now()
+                t_check = self.far_ps
                 break
             await Timer(1 * US, "ps")
-        if t_check is None and t_led is not None and self.gait_held(since=t_led):
-            t_check = _now()
         held_leds = self.leds() != 3
         r = {"t_gait": t_gait, "t_rx": t_rx, "t_led": t_led, "t_check": t_check}
-        r["stall_tx"] = (t_gait is None or t_gait - end > self.tx_limit_ps or
+        # A gait that never arrives but does not keep the next one from going is a
+        # lost packet, not a stall; a transmitter that held a gait back longer than
+        # the limit, or could not send the check press's, stalled.
+        r["stall_tx"] = ((t_gait is not None and t_gait - end > self.tx_limit_ps) or
                          t_check is None or t_check - t_led > self.tx_limit_ps)
+        r["gait_sent"] = int(pressed and not home) + int(t_led is not None)
+        r["gait_lost"] = int(pressed and not home and t_gait is None) + \
+            int(t_led is not None and t_check is None)
         r["stall_rx"] = t_rx is None or t_rx - end > self.rx_limit_ps
         r["gait_fail"] = (t_gait is None or t_gait - end > GAIT_PS or not held_leds or
                           t_check is None or t_check - t_led > GAIT_PS)
@@ -712,26 +730,29 @@ class Campaign:
 
     async def run(self):
         dut = self.dut
-        cocotb.start_soon(self._watch_enables())
+        cocotb.start_soon(self._watch_events())
         cocotb.start_soon(self._watch_leds())
         await Timer(20 * US, "ps")
         await self.press("up")                        # walk
         await Timer(50 * US, "ps")
         names = plan(self.cfg["classes"], self.cfg["faults"], self.cfg["seed"])
         wall0 = time.perf_counter()
-        step = max(1, len(names) // self.cfg.get("progress_lines", 20))
+        lines = self.cfg.get("progress_lines", 20)
+        step = max(1, len(names) // lines) if lines else 0
         for i, name in enumerate(names):
-            if i % step == 0 and i:
+            if step and i % step == 0 and i:
                 print(f"[faults] {i}/{len(names)} faults, {_now() / 1e9:.1f} ms simulated, "
                       f"{time.perf_counter() - wall0:.0f} s", flush=True)
-            start, end, hit = await self.inject(name)
-            r = await self.judge(end)
+            start, end, hit, pressed = await self.inject(name)
+            r = await self.judge(end, pressed)
             r.update({"i": i, "class": name, "start_ps": start, "end_ps": end, "hit": hit,
                       "cycle": start // self.T})
             stalled = (r["stall_tx"] or r["stall_rx"]) and (
                 r["t_check"] is None or r["t_rx"] is None)
             if stalled:
+                r["repair_ps"] = [_now(), None]
                 await self.repair()
+                r["repair_ps"][1] = _now()
             r["next_ps"] = _now()
             self.records.append(r)
             await Timer(self.rng.randint(1 * US, 4 * US), "ps")
@@ -742,19 +763,31 @@ class Campaign:
         """Per fault: the packets of its window, lost ones, phantoms and duplicates."""
         starts = [r["start_ps"] - PRE_PS for r in self.records]
 
+        repairs = [r["repair_ps"] for r in self.records if "repair_ps" in r]
+
         def owner(t):
+            """The fault whose window holds ``t``; None outside any; "repair" while the
+            rig is being repaired after a stall (that costs no fault anything more)."""
             k = bisect.bisect_right(starts, t) - 1
+            if k >= 0 and "repair_ps" in self.records[k]:
+                a, b = self.records[k]["repair_ps"]
+                if a <= t <= b + PRE_PS:
+                    return "repair"
             return k if k >= 0 else None
 
         for r in self.records:
-            r.update(valid=0, lost=0, phantoms=0, duplicates=0, phantom_gaits=0)
+            # The gait packets of the fault's presses count as valid packets too.
+            r.update(valid=r["gait_sent"], lost=r["gait_lost"], phantoms=0, duplicates=0,
+                     phantom_gaits=0, phantom_events=0)
         outside = {"valid": 0, "lost": 0, "phantoms": 0, "duplicates": 0,
-                   "phantom_gaits": 0}
+                   "phantom_gaits": 0, "phantom_events": 0}
+        repairing = dict(outside)
 
-        def count(t, field, first=None):
+        def count(t, field):
             k = owner(t)
-            (outside if k is None else self.records[k])[field] += 1
-            return k
+            (outside if k is None else repairing if k == "repair" else
+             self.records[k])[field] += 1
+            return k if isinstance(k, int) else None
 
         for s in self.sent:
             if not s.valid or s.eops[0] > stop_ps - 2 * DELIVERY_PS:
@@ -772,7 +805,10 @@ class Campaign:
             count(t, "duplicates")
         for t, _ in self.phantom_gaits:
             count(t, "phantom_gaits")
-        return {"records": self.records, "outside": outside, "sim_ps": stop_ps,
+        for t, _ in self.phantom_events:
+            count(t, "phantom_events")
+        return {"records": self.records, "outside": outside, "repairing": repairing,
+                "sim_ps": stop_ps,
                 "far_overdue": self.source.overdue, "far_errors": self.sink.error_count(),
                 "tx_limit_us": self.tx_limit_ps / US, "rx_limit_us": self.rx_limit_ps / US,
                 "status": int(self.dut.status.value)}
@@ -812,6 +848,7 @@ def summarise(raw, classes):
         o["phantom_commands"] += r["phantoms"]
         o["duplicates"] += r["duplicates"]
         o["phantom_gaits"] += r["phantom_gaits"]
+        o["phantom_events"] += r["phantom_events"]
         o["stalls"] += int(r["stall_tx"] or r["stall_rx"])
         o["gait_failures"] += int(r["gait_fail"])
         rec = r["recovery_ps"] if r["recovery_ps"] is not None else CAP_PS
@@ -820,7 +857,8 @@ def summarise(raw, classes):
     total["max_recovery_us"] = max((o["max_recovery_us"] for o in out.values()), default=0)
     total["max_lost_per_fault"] = max((o["max_lost_per_fault"] for o in out.values()),
                                       default=0)
-    return {"classes": out, "total": total, "outside_faults": raw["outside"]}
+    return {"classes": out, "total": total, "outside_faults": raw["outside"],
+            "while_repairing": raw["repairing"]}
 
 
 def failures(raw, limit=3):
@@ -870,7 +908,7 @@ def run_campaign(faults, seed=1, classes=None, out=None, progress_lines=20):
                          f"{', '.join(CLASSES)}")
     out = Path(out) if out is not None else paths.build_dir("report", "faults.json")
     # The campaign's every fault (what faults-findings quote), kept beside the summary.
-    raw_path = out.with_name(out.stem + ".raw.json")
+    raw_path = paths.build_dir("faults", out.stem + ".raw.json")
     raw_path.parent.mkdir(parents=True, exist_ok=True)
     t0 = time.process_time()
     w0 = time.perf_counter()
