@@ -24,9 +24,12 @@ and judged before the next:
 * **phantom_commands**: a decoder enable (a servo command) that no valid packet with
   that address sent within :data:`DELIVERY_PS` before explains;
 * **duplicates**: a second delivery of a valid packet (after a resend);
-* **stalls**: a direction without progress for longer than its timeout plus one packet
-  (:attr:`Campaign.tx_limit_ps`, :attr:`Campaign.rx_limit_ps`) after the fault's end; the
-  transmit direction is also checked by a button press after every fault;
+* **stalls**: a direction without progress for longer than its timeout plus one packet:
+  a symbol whose ack transition (as the receiving end drives it, for the receive
+  direction; as the FPGA sees it, for the transmit direction) has not come, with no
+  next symbol either, for longer than ``rx_timeout_s`` (receive) or ``tx_timeout_s``
+  (transmit) plus one packet (:class:`WaitMeter`); or nothing delivered within
+  :data:`CAP_PS`. A button press after every fault checks the transmit direction;
 * **gait_failures**: the far end did not hold the gait the LEDs show (received after the
   LEDs last changed) within 1 ms of the fault's end, or of the check press after it;
 * **max_recovery_us**: the fault's end to both directions working again.
@@ -139,6 +142,10 @@ class FaultRig(wiring.Component):
         XORed onto the wire of that name between the top and the far end.
     top_tx_data : Out(7)
         The transmit wires as the top drives them, before the cable.
+    top_tx_ack : Out(1)
+        The transmit ack as the top sees it, after the cable.
+    top_rx_ack : Out(1)
+        The receive ack as the top drives it, before the cable.
     events : Out(8)
         Counts the AER events that reach the pattern decoder (each one a servo command
         if its address is below 24, else a count in the decoder's error LED).
@@ -155,7 +162,8 @@ class FaultRig(wiring.Component):
             "tx": Out(Link), "rx": In(Link),
             "fault_tx_data": In(7), "fault_tx_ack": In(1),
             "fault_rx_data": In(7), "fault_rx_ack": In(1),
-            "top_tx_data": Out(7), "events": Out(8), "event_addr": Out(16),
+            "top_tx_data": Out(7), "top_tx_ack": Out(1), "top_rx_ack": Out(1),
+            "events": Out(8), "event_addr": Out(16),
             "status": Out(status),
         })
 
@@ -171,6 +179,8 @@ class FaultRig(wiring.Component):
             top.rx.data.eq(self.rx.data ^ self.fault_rx_data),
             self.rx.ack.eq(top.rx.ack ^ self.fault_rx_ack),
             self.top_tx_data.eq(top.tx.data),
+            self.top_tx_ack.eq(self.tx.ack ^ self.fault_tx_ack),
+            self.top_rx_ack.eq(top.rx.ack),
         ]
         # Not reset: a reset of the top must not look like an event.
         count = Signal(8, reset_less=True)
@@ -180,6 +190,31 @@ class FaultRig(wiring.Component):
             m.d.sync += [count.eq(count + 1), addr.eq(ev.payload)]
         m.d.comb += [self.events.eq(count), self.event_addr.eq(addr)]
         return m
+
+
+class WaitMeter:
+    """The longest a symbol of one direction waited for its receiver's ack transition
+    (at the receiver's side of the cable) before the next symbol or the ack."""
+
+    def __init__(self):
+        self.since = None
+        self.longest = 0
+
+    def symbol(self, t):
+        self.answer(t)
+        self.since = t
+
+    def answer(self, t):
+        if self.since is not None:
+            self.longest = max(self.longest, t - self.since)
+            self.since = None
+
+    def peek(self, t):
+        return max(self.longest, 0 if self.since is None else t - self.since)
+
+    def restart(self):
+        """A new fault: forget the longest wait (one still going on goes on)."""
+        self.longest = 0
 
 
 # -- SpiNNaker's sender --------------------------------------------------------------------
@@ -213,6 +248,7 @@ class FarSource(LinkSource):
         self.hook = None                     # "drop", ("late", ps), ("dup", ps) for the next ack
         self.hooked = Event()
         self.overdue = 0
+        self.meter = WaitMeter()
         self.pid = 0
         self.current = None
         self._late = None
@@ -255,12 +291,16 @@ class FarSource(LinkSource):
     async def _send_masks(self, masks, sent):
         """Send the masks; a mask equal to EOP_WIRES is an EOP. On an overdue ack: take
         the ack as it is, send an EOP and return False."""
-        for mask in masks:
+        for i, mask in enumerate(masks):
             if mask == EOP_WIRES:
                 sent.eops.append(_now())
                 self.on_eop(sent)
             if not await self.symbol(mask):
                 self.overdue += 1
+                if sent.valid and i == len(masks) - 2:
+                    # Every nibble is out: this EOP may complete the packet after all.
+                    sent.eops.append(_now())
+                    self.on_eop(sent)
                 await self.symbol(EOP_WIRES)
                 return False
         return True
@@ -272,6 +312,7 @@ class FarSource(LinkSource):
         await self._toggle(mask)
         self.symbols_sent += 1
         t0 = _now()
+        self.meter.symbol(t0)
         while True:
             if self.seen() != before:
                 hook, self.hook = self.hook, None
@@ -455,13 +496,15 @@ class Campaign:
         # each through two synchroniser stages and a few cycles of logic.
         packet_ps = 20 * (max(SINK_ACK_PS[1], SOURCE_GAP_PS[1]) + 8 * self.T)
         self.tx_limit_ps = round(c.tx_timeout_s * 1e12) + packet_ps
-        self.rx_limit_ps = max(round(c.rx_timeout_s * 1e12), FAR_TIMEOUT_PS) + packet_ps
+        self.rx_limit_ps = round(c.rx_timeout_s * 1e12) + packet_ps
+        self.tx_meter = WaitMeter()
         self.masks = {"fault_tx_data": 0, "fault_tx_ack": 0, "fault_rx_data": 0,
                       "fault_rx_ack": 0}
         self.sent = []                  # every Sent
         self.recent = deque()           # Sent with an EOP within DELIVERY_PS
         self.phantoms = []              # (ps, address) of phantom servo commands
         self.phantom_events = []        # (ps, address) of phantom unknown addresses
+        self.phantom_log = []           # what was on the link at each phantom command
         self.duplicates = []            # (ps, address)
         self.deliveries = []            # (ps, Sent)
         self.leds_ps = 0                # when the LEDs last changed
@@ -510,8 +553,33 @@ class Campaign:
             self.duplicates.append((t, a))
         elif a < keys.N_ADDRESSES:
             self.phantoms.append((t, a))          # a servo moves: a phantom command
+            cur = self.source.current
+            self.phantom_log.append({
+                "cycle": t // self.T, "address": a,
+                "sending": None if cur is None else [cur.address, cur.valid, cur.eops],
+                "recent": [[x.address, x.valid, x.eops] for x in self.recent]})
         else:
             self.phantom_events.append((t, a))    # the decoder drops it, counts it
+
+    async def _watch_acks(self):
+        """The wait meters: a symbol on the wires, the receiver's ack transition."""
+        dut = self.dut
+        last = [int(dut.top_tx_data.value), int(dut.top_tx_ack.value),
+                int(dut.top_rx_ack.value)]
+        while True:
+            await First(dut.top_tx_data.value_change, dut.top_tx_ack.value_change,
+                        dut.top_rx_ack.value_change)
+            await ReadOnly()
+            t = _now()
+            now = [int(dut.top_tx_data.value), int(dut.top_tx_ack.value),
+                   int(dut.top_rx_ack.value)]
+            if now[0] != last[0]:
+                self.tx_meter.symbol(t)
+            if now[1] != last[1]:
+                self.tx_meter.answer(t)
+            if now[2] != last[2]:
+                self.source.meter.answer(t)
+            last = now
 
     async def _watch_leds(self):
         dut = self.dut
@@ -698,15 +766,18 @@ class Campaign:
             await Timer(1 * US, "ps")
         held_leds = self.leds() != 3
         r = {"t_gait": t_gait, "t_rx": t_rx, "t_led": t_led, "t_check": t_check}
-        # A gait that never arrives but does not keep the next one from going is a
-        # lost packet, not a stall; a transmitter that held a gait back longer than
-        # the limit, or could not send the check press's, stalled.
-        r["stall_tx"] = ((t_gait is not None and t_gait - end > self.tx_limit_ps) or
-                         t_check is None or t_check - t_led > self.tx_limit_ps)
+        # A stall: a symbol that waited for its ack (at the receiver's side of the
+        # cable) longer than the limit with no next symbol, or nothing delivered at all
+        # within CAP_PS. A gait that never arrives but keeps nothing else from going is
+        # a lost packet (and a gait failure), not a stall.
+        now = _now()
+        r["tx_wait_us"] = self.tx_meter.peek(now) / US
+        r["rx_wait_us"] = self.source.meter.peek(now) / US
+        r["stall_tx"] = self.tx_meter.peek(now) > self.tx_limit_ps or t_check is None
         r["gait_sent"] = int(pressed and not home) + int(t_led is not None)
         r["gait_lost"] = int(pressed and not home and t_gait is None) + \
             int(t_led is not None and t_check is None)
-        r["stall_rx"] = t_rx is None or t_rx - end > self.rx_limit_ps
+        r["stall_rx"] = self.source.meter.peek(now) > self.rx_limit_ps or t_rx is None
         r["gait_fail"] = (t_gait is None or t_gait - end > GAIT_PS or not held_leds or
                           t_check is None or t_check - t_led > GAIT_PS)
         done = [t for t in (t_gait, t_rx) if t is not None]
@@ -732,6 +803,7 @@ class Campaign:
         dut = self.dut
         cocotb.start_soon(self._watch_events())
         cocotb.start_soon(self._watch_leds())
+        cocotb.start_soon(self._watch_acks())
         await Timer(20 * US, "ps")
         await self.press("up")                        # walk
         await Timer(50 * US, "ps")
@@ -743,6 +815,8 @@ class Campaign:
             if step and i % step == 0 and i:
                 print(f"[faults] {i}/{len(names)} faults, {_now() / 1e9:.1f} ms simulated, "
                       f"{time.perf_counter() - wall0:.0f} s", flush=True)
+            self.tx_meter.restart()
+            self.source.meter.restart()
             start, end, hit, pressed = await self.inject(name)
             r = await self.judge(end, pressed)
             r.update({"i": i, "class": name, "start_ps": start, "end_ps": end, "hit": hit,
@@ -808,6 +882,7 @@ class Campaign:
         for t, _ in self.phantom_events:
             count(t, "phantom_events")
         return {"records": self.records, "outside": outside, "repairing": repairing,
+                "phantom_log": self.phantom_log,
                 "sim_ps": stop_ps,
                 "far_overdue": self.source.overdue, "far_errors": self.sink.error_count(),
                 "tx_limit_us": self.tx_limit_ps / US, "rx_limit_us": self.rx_limit_ps / US,
@@ -823,6 +898,7 @@ async def campaign(dut):
                  "up", "down"):
         getattr(dut, name).value = 0
     await reset(dut)
+    await Timer(2 * US, "ps")         # past a receiver's ready transition out of reset
     wall = time.perf_counter()
     raw = await Campaign(dut, cfg).run()
     raw["wall_s"] = round(time.perf_counter() - wall, 1)
