@@ -249,6 +249,8 @@ class FarSource(LinkSource):
         self.hooked = Event()
         self.overdue = 0
         self.meter = WaitMeter()
+        self.trace = deque(maxlen=48)        # (ps, what): the last symbols and acks
+        self.last_overdue = []               # the trace when an ack was last overdue
         self.pid = 0
         self.current = None
         self._late = None
@@ -313,6 +315,7 @@ class FarSource(LinkSource):
         self.symbols_sent += 1
         t0 = _now()
         self.meter.symbol(t0)
+        self.trace.append((t0, f"sym {mask:07b}"))
         while True:
             if self.seen() != before:
                 hook, self.hook = self.hook, None
@@ -328,9 +331,12 @@ class FarSource(LinkSource):
                 if isinstance(hook, tuple) and hook[0] == "dup":
                     cocotb.start_soon(self._bounce(hook[1]))
                     self.hooked.set()
+                self.trace.append((_now(), "ack seen"))
                 break
             left = FAR_TIMEOUT_PS - (_now() - t0)
             if left <= 0:
+                self.trace.append((_now(), "ack overdue"))
+                self.last_overdue = list(self.trace)[-24:]
                 return False
             self.poke.clear()
             await First(self.bus.ack.value_change, self.poke.wait(), Timer(left, "ps"))
@@ -377,6 +383,7 @@ class AckTap:
         self.hook = None
         self.hooked = Event()
         self._late = None
+        self._after = None
 
     @property
     def value(self):
@@ -385,10 +392,10 @@ class AckTap:
     @value.setter
     def value(self, v):
         v = int(v)
+        if self._late is not None:           # a slow end acks in order: after the late one
+            self._after = v
+            return
         hook, self.hook = self.hook, None
-        if self._late is not None:           # a new transition while one is late: both
-            self._late.cancel()              # land at once (the wire does not move)
-            self._late = None
         if hook == "drop":
             self.offset ^= 1
             self.hooked.set()
@@ -405,6 +412,11 @@ class AckTap:
     async def _write_later(self, v, late_ps):
         await Timer(late_ps, "ps")
         self.handle.value = v
+        if self._after is not None:
+            await Timer(LinkSink.MIN_GAP_PS if hasattr(LinkSink, "MIN_GAP_PS") else 25_000,
+                        "ps")
+            self.handle.value = self._after ^ self.offset
+            self._after = None
         self._late = None
 
     async def _bounce(self, v, width_ps):
@@ -417,6 +429,7 @@ class AckTap:
         if self._late is not None:
             self._late.cancel()
             self._late = None
+        self._after = None
         self.hook = None
         self.offset = 0
 
@@ -579,6 +592,7 @@ class Campaign:
                 self.tx_meter.answer(t)
             if now[2] != last[2]:
                 self.source.meter.answer(t)
+                self.source.trace.append((t, "FPGA acks"))
             last = now
 
     async def _watch_leds(self):
@@ -778,6 +792,11 @@ class Campaign:
         r["gait_lost"] = int(pressed and not home and t_gait is None) + \
             int(t_led is not None and t_check is None)
         r["stall_rx"] = self.source.meter.peek(now) > self.rx_limit_ps or t_rx is None
+        if r["stall_rx"]:
+            trace = self.source.last_overdue
+            if not trace or trace[-1][0] < end - PRE_PS:
+                trace = list(self.source.trace)
+            r["rx_trace"] = [f"cycle {t // self.T}: {what}" for t, what in trace]
         r["gait_fail"] = (t_gait is None or t_gait - end > GAIT_PS or not held_leds or
                           t_check is None or t_check - t_led > GAIT_PS)
         done = [t for t in (t_gait, t_rx) if t is not None]
