@@ -980,6 +980,47 @@ def failures(raw, limit=3):
             for k, v in found.items()}
 
 
+def findings_markdown(summary, raw, title):
+    """A note of what the campaign found: totals, goals, and per class the faults that
+    missed a goal, each with the command that reproduces it (the plan and every draw
+    are seeded and the first k faults of a run do not depend on its length, so
+    ``--faults k+1`` ends with fault k)."""
+    run = summary["run"]
+    base = run["command"].split(" --faults ")[0]
+    rest = run["command"].split(" --seed ")[1]
+    lines = [f"# {title}", "", f"Command: `{run['command']}` ({run['campaign_wall_s']} s "
+             f"for {run['faults']} faults, {run['simulated_ms']} ms simulated).", "",
+             "```", format_table(summary), "```", "",
+             f"Stall limits: transmit {run['tx_stall_limit_us']:.1f} us, receive "
+             f"{run['rx_stall_limit_us']:.1f} us (the direction's timeout plus one packet); "
+             f"the far end's own overdue-ack timeout {FAR_TIMEOUT_PS / US:.0f} us.", "",
+             "## Faults that missed a goal", ""]
+    by_class = {}
+    for r in raw["records"]:
+        bad = (r["phantoms"] or r["lost"] > 1 or r["stall_tx"] or r["stall_rx"] or
+               r["gait_fail"])
+        if bad:
+            by_class.setdefault(r["class"], []).append(r)
+    if not by_class:
+        lines.append("None.")
+    for name, recs in by_class.items():
+        lines.append(f"### {name} ({len(recs)} of {summary['classes'][name]['injected']}): "
+                     f"{CLASSES[name][1]}")
+        lines.append("")
+        for r in recs[:3]:
+            what = failures({"records": [r]})[name][0]["what"]
+            extra = "" if rest.find("--classes") < 0 else " --classes" + rest.split("--classes")[1]
+            lines.append(f"- fault {r['i']} at cycle {r['cycle']}: {what} (transmit wait "
+                         f"{r.get('tx_wait_us', 0):.1f} us, receive wait "
+                         f"{r.get('rx_wait_us', 0):.1f} us). Reproduce: `{base} --faults "
+                         f"{r['i'] + 1} --seed {run['seed']}{extra}`")
+            if r.get("rx_trace"):
+                lines.append("  - the far end's last symbols before its ack was overdue: " +
+                             "; ".join(r["rx_trace"][-12:]))
+        lines.append("")
+    return "\n".join(lines) + "\n"
+
+
 def goals(summary):
     """The issue's goals, each as (name, met)."""
     t = summary["total"]
@@ -1060,6 +1101,9 @@ def main(argv=None):
     p.add_argument("--classes", default=None,
                    help=f"comma-separated fault classes (default all: {', '.join(CLASSES)})")
     p.add_argument("--out", default=None, help="the JSON (default build/report/faults.json)")
+    p.add_argument("--findings", default=None,
+                   help="also write a Markdown note of the faults that missed a goal here")
+    p.add_argument("--title", default="Fault campaign findings", help="the note's title")
     args = p.parse_args(argv)
     if args.faults < 1:
         p.error(f"--faults must be at least 1, not {args.faults}")
@@ -1070,6 +1114,11 @@ def main(argv=None):
         p.error(str(e))
     print(format_table(summary))
     print(json.dumps(summary["run"]))
+    if args.findings:
+        out = Path(args.out) if args.out else paths.build_dir("report", "faults.json")
+        raw = json.loads(paths.build_dir("faults", out.stem + ".raw.json").read_text())
+        paths.write_text_atomic(Path(args.findings),
+                                findings_markdown(summary, raw, args.title))
     return 0 if all(summary["goals"].values()) else 1
 
 
