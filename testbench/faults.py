@@ -246,6 +246,8 @@ class FarSource(LinkSource):
         self.poke = Event()
         self.pending = deque()               # faulty packets to send next: (masks, Sent, done)
         self.hook = None                     # "drop", ("late", ps), ("dup", ps) for the next ack
+        self.go = Event()                    # cleared: no new valid packet (faulty ones go)
+        self.go.set()
         self.hooked = Event()
         self.overdue = 0
         self.meter = WaitMeter()
@@ -281,6 +283,9 @@ class FarSource(LinkSource):
                 await self._send_masks(masks, sent)
                 done.set()
             else:
+                if not self.go.is_set():
+                    await self.go.wait()
+                    continue
                 p = self.new_packet()
                 sent = self.make_sent(p.key & 0xffff, True)
                 self.current = sent
@@ -765,6 +770,10 @@ class Campaign:
                 t_gait = max(self.far_ps, end)
             if t_rx is None:
                 t_rx = self.rx_progress(end)
+                if t_rx is not None:
+                    # The receive direction has recovered: its traffic pauses until the
+                    # next fault (it would only slow the simulation of what is left).
+                    self.source.go.clear()
             if t_gait is not None and t_rx is not None:
                 break
             await Timer(1 * US, "ps")
@@ -836,6 +845,7 @@ class Campaign:
                       f"{time.perf_counter() - wall0:.0f} s", flush=True)
             self.tx_meter.restart()
             self.source.meter.restart()
+            self.source.go.set()
             start, end, hit, pressed = await self.inject(name)
             r = await self.judge(end, pressed)
             r.update({"i": i, "class": name, "start_ps": start, "end_ps": end, "hit": hit,
