@@ -49,3 +49,49 @@ def test_campaign_meets_the_goals(campaign):
     missed = [name for name, met in goals(campaign) if not met]
     assert not missed, (f"goals missed: {', '.join(missed)}\n{format_table(campaign)}\n"
                         f"{json.dumps(campaign['failures'], indent=1)}")
+
+
+def test_the_first_faults_of_a_plan_do_not_depend_on_its_length():
+    # The findings' reproduce commands (`--faults k+1`) rely on it.
+    from npod.testbench.faults import plan
+    classes = list(CLASSES)
+    long = plan(classes, 10 * len(classes) + 7, seed=3)
+    assert plan(classes, 31, seed=3) == long[:31]
+    assert plan(classes, 31, seed=4) != long[:31]
+    for k in range(10):                 # every block has every class once
+        assert sorted(long[k * len(classes):(k + 1) * len(classes)]) == sorted(classes)
+
+
+def test_the_wait_meter_keeps_the_longest_unanswered_symbol():
+    from npod.testbench.faults import WaitMeter
+    m = WaitMeter()
+    m.symbol(100)
+    m.answer(130)                       # answered after 30
+    m.answer(500)                       # an ack nobody waited for: no wait
+    m.symbol(600)
+    assert m.peek(700) == 100           # still waiting
+    m.symbol(650)                       # a next symbol ends the wait (a recovery EOP)
+    assert m.longest == 50
+    m.restart()
+    assert m.peek(650) == 0 and m.peek(660) == 10
+
+
+def test_summary_per_class():
+    from npod.testbench.faults import summarise
+    rec = dict(hit=True, valid=10, lost=2, phantoms=1, duplicates=0, phantom_gaits=0,
+               phantom_events=0, stall_tx=False, stall_rx=True, gait_fail=False,
+               recovery_ps=5_000_000)
+    raw = {"records": [dict(rec, i=0, **{"class": "rx_glitch"}),
+                       dict(rec, i=1, lost=0, phantoms=0, stall_rx=False, recovery_ps=None,
+                            hit=False, **{"class": "rx_glitch"}),
+                       dict(rec, i=2, lost=1, phantoms=0, stall_rx=False, gait_fail=True,
+                            **{"class": "tx_lone"})],
+           "outside": {"lost": 0, "phantoms": 0}, "repairing": {}}
+    s = summarise(raw, ["rx_glitch", "tx_lone"])
+    g = s["classes"]["rx_glitch"]
+    assert (g["injected"], g["missed"], g["valid_packets"], g["lost"], g["phantom_commands"],
+            g["stalls"], g["max_lost_per_fault"]) == (1, 1, 20, 2, 1, 1, 2)
+    assert g["max_recovery_us"] == 1200.0          # never recovered: the cap
+    assert s["classes"]["tx_lone"]["gait_failures"] == 1
+    assert s["total"]["lost"] == 3 and s["total"]["stalls"] == 1
+    assert [met for _, met in goals(s)] == [False, False, False, False, True]
