@@ -112,6 +112,15 @@ def main(argv=None):
     keys = list(BLOCKS)
     latency = collect_latency(keys)
     report = paths.build_dir("report")
+    faults = report / "faults.json"
+    if not faults.is_file():
+        raise SystemExit("report: no fault campaign was run (build/report/faults.json): "
+                         "run the tests first (`make report` does)")
+    from ..testbench.faults import format_table
+    campaign = json.loads(faults.read_text())
+    faults_md = (f"\n## Fault campaign (issue 10)\n\n`{campaign['run']['command']}`, "
+                 f"{campaign['run']['campaign_wall_s']} s:\n\n```\n" +
+                 format_table(campaign) + "\n```\n")
     synth = synthesise_all(BLOCKS, paths.build_dir("synth"), jobs=args.jobs)
     latched = [k for k in keys if synth[k]["latches"]]
     if latched:
@@ -119,13 +128,6 @@ def main(argv=None):
     resources = {k: {"luts": synth[k]["luts"], "ffs": synth[k]["ffs"],
                      "paper_luts": PAPER[k]["luts"], "paper_regs": PAPER[k]["regs"],
                      "carry4": synth[k]["carry4"]} for k in keys}
-    faults = report / "faults.json"
-    if not faults.is_file():
-        raise SystemExit("report: no fault campaign was run (build/report/faults.json): "
-                         "run the tests first (`make report` does)")
-    from ..testbench.faults import format_table
-    faults_md = ("\n## Fault campaign (issue 10)\n\n```\n" +
-                 format_table(json.loads(faults.read_text())) + "\n```\n")
     with paths.staged_dir(report, keep=("latency", "link", "faults.json")) as stage:
         # Every field the test measured: the link adds both directions and its throughput.
         (stage / "latency.json").write_text(json.dumps(

@@ -95,3 +95,18 @@ def test_summary_per_class():
     assert s["classes"]["tx_lone"]["gait_failures"] == 1
     assert s["total"]["lost"] == 3 and s["total"]["stalls"] == 1
     assert [met for _, met in goals(s)] == [False, False, False, False, True]
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--faults", "0"], "--faults must be at least 1, not 0"),
+    (["--faults", "3", "--classes", "rx_glitch,bogus"], "unknown fault class(es) bogus"),
+])
+def test_campaign_bad_options_say_what_was_given(tmp_path, args, message):
+    import os
+    import subprocess
+    import sys
+    r = subprocess.run([sys.executable, "-m", "npod.testbench.faults", *args], cwd=tmp_path,
+                       capture_output=True, text=True,
+                       env={**os.environ, "NPOD_BUILD_DIR": str(tmp_path / "build")})
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and message in r.stderr, r.stderr
+    assert not (tmp_path / "build" / "report").exists()
