@@ -76,6 +76,10 @@ CONFIG = Config(debounce_s=1e-6)
 #: SpiNNaker's sender: time from an ack to its next symbol, and its overdue-ack timeout.
 SOURCE_GAP_PS = (2_000, 60_000)
 FAR_TIMEOUT_PS = 100 * US
+#: How long a reset of SpiNNaker's sender lasts: longer than the FPGA's receive timeout
+#: (a chip or link reset takes far longer still; a sender that stopped mid-packet for
+#: less than that and went on with a new packet is indistinguishable from one packet).
+FAR_RESET_PS = (20 * US, 100 * US)
 #: SpiNNaker's receiver: time from a symbol to its ack.
 SINK_ACK_PS = (0, 300_000)
 #: The latest a decoder enable may follow the EOP of the packet it came from.
@@ -106,7 +110,7 @@ CLASSES = {
     "rx_ack_drop": ("rx", "SpiNNaker misses one ack transition of the FPGA"),
     "rx_ack_dup": ("rx", "one ack transition of the FPGA bounces (seen three times)"),
     "rx_ack_late": ("rx", "SpiNNaker sees one ack transition 1-300 us late"),
-    "rx_far_reset": ("rx", "SpiNNaker's sender resets (1 us), abandoning its packet"),
+    "rx_far_reset": ("rx", "SpiNNaker's sender resets (20-100 us), abandoning its packet"),
     "tx_glitch": ("tx", "a pulse on 1-3 of the FPGA's data wires, 1 ns to 5 clocks"),
     "tx_lone": ("tx", "one of the FPGA's data wires flips and stays (a lone wire)"),
     "tx_noise": ("tx", "a burst of 3-8 glitches within 300 ns on the FPGA's data wires"),
@@ -736,7 +740,7 @@ class Campaign:
                 await Timer(late, "ps")
         elif name == "rx_far_reset":
             self.source.restart()
-            await Timer(1 * US, "ps")
+            await Timer(rng.randint(*FAR_RESET_PS), "ps")
             self.source.start_again()
         elif name == "tx_far_reset":
             self.sink.restart(ready=rng.random() < 0.5)
