@@ -43,10 +43,8 @@ reset) and the campaign goes on.
 (see :func:`main`); ``testbench/test_faults.py`` runs a short one in ``make test``.
 """
 
-import argparse
 import bisect
 import json
-import os
 import random
 import sys
 import time
