@@ -977,7 +977,8 @@ def failures(raw, limit=3):
             what.append(f"{r['phantoms']} phantom command(s) at cycle(s) "
                         f"{r.get('phantom_at', [])[:3]}")
         if r["lost"] > 1:
-            what.append(f"{r['lost']} valid packets lost (EOPs at cycles "
+            what.append(f"{r['lost']} valid packets lost ({r.get('gait_lost', 0)} of them "
+                        f"gait packets; servo packets' EOPs at cycles "
                         f"{r.get('lost_at', [])[:4]})")
         if r["stall_tx"]:
             what.append("transmit stall")
