@@ -42,9 +42,9 @@ def test_campaign_injects_every_class_and_writes_the_report(campaign):
 
 
 @pytest.mark.xdist_group("faults")
-@pytest.mark.xfail(strict=True, reason="the link does not meet issue 10's goals yet (see "
-                                       "/work/notes/faults-findings.md): drop this mark "
-                                       "when it does")
+@pytest.mark.xfail(strict=True, reason="the link does not meet issue 10's goals yet (no "
+                                       "stalls, at most 1 packet lost per fault: README, "
+                                       "'Not yet done'): drop this mark when it does")
 def test_campaign_meets_the_goals(campaign):
     missed = [name for name, met in goals(campaign) if not met]
     assert not missed, (f"goals missed: {', '.join(missed)}\n{format_table(campaign)}\n"
