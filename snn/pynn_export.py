@@ -353,6 +353,9 @@ def main(argv=None):
                     help="sPyNNaker time_scale_factor (wall-clock stretch only)")
     ap.add_argument("--out", default="pynn_spikes.json",
                     help="where to write {address: [ticks]} of the 24 output addresses")
+    ap.add_argument("--brian2-target", default="numpy", choices=("numpy", "cython"),
+                    help="Brian2's code generation (default numpy: no compiler needed; "
+                         "cython compiles every code object first, minutes, then runs faster)")
     args = ap.parse_args(argv)
     if args.ticks <= 0:
         ap.error(f"--ticks must be positive, got {args.ticks}")
@@ -369,6 +372,9 @@ def main(argv=None):
         per_tick[entry[0]] = entry[1]             # several in one tick: the last counts
     row = BACKENDS[args.backend]
     sim = importlib.import_module(row["module"])
+    if row["module"] == "pyNN.brian2":
+        from brian2 import prefs
+        prefs.codegen.target = args.brian2_target
     kw = dict(row["setup"])
     if row["time_scale_factor"]:
         kw["time_scale_factor"] = args.time_scale_factor
