@@ -280,12 +280,17 @@ class Receiver(wiring.Component):
     absorbs.
 
     Reset (Ref: docs/spec.md §5.3, §5.5). Leaving reset, the receiver makes one "ready"
-    transition on its ack wire at the third edge, and for 7 cycles takes the wires as
-    they are as the last symbol's state: the 4 cycles after the transition absorb
-    whatever reached the pins until the cycle the transition is at the ack pin (its
-    synchroniser and filter are 3 deep), and a symbol sent in answer to it is taken. So the transition acks what
-    was on the wires at the reset: a far end waiting for the ack of a symbol, or of an
-    EOP the receiver held back, is never stuck, and none is acked twice.
+    transition on its ack wire at the third edge, and takes the wires as they are as the
+    last symbol's state until the cycle the transition is at the ack pin (its synchroniser
+    and filter are 3 deep): a symbol that crossed the transition on the cable is the one
+    it acks. So the transition acks what was on the wires at the reset: a far end waiting
+    for the ack of a symbol, or of an EOP the receiver held back, is never stuck, and none
+    is acked twice. The pins of the cycle after the transition are ambiguous: a symbol
+    that crossed it, or the answer of a far end faster than a clock. They are taken as
+    usual when the far end must have been waiting for the transition (an EOP's ack was
+    held back, or a whole symbol was at the pins before the transition left: the wires
+    then differ in two or more places from the state the last ack acked), and absorbed
+    otherwise (after power-up the wires' state means nothing: always absorbed).
 
     Packets. Nibbles fill the packet in place and its parity is kept as they arrive. At
     EOP a packet is good when it has 10 or 18 nibbles, its payload flag agrees with its
@@ -358,20 +363,43 @@ class Receiver(wiring.Component):
         ack = Signal(reset_less=True)
         m.d.comb += self.link.ack.eq(ack)
 
+        diff = wires ^ last
+        ones = Signal(3)
+        m.d.comb += ones.eq(sum(diff[i] for i in range(7)))
+
         # Leaving reset: the wires as they are are the last symbol's state for 7 cycles;
         # the ready transition is made after 2 of them, so that the 4 after it absorb
         # what was at the pins until and including the cycle it is at the ack pin (a
         # symbol that crossed it on the cable is the one it acks), and a symbol sent in
         # answer to it is taken.
+        # Which way the one ambiguous sample goes: the pins of the cycle after the
+        # transition hold either a symbol that crossed it on the cable (the far end will
+        # take the transition for its ack: absorb it) or the far end's answer to it (a
+        # far end faster than a clock: take it). It can be an answer only if the far end
+        # was waiting for this transition: when an EOP's ack was held back at the reset
+        # (`owed`), or when a whole new symbol was at the pins before the transition left
+        # (`moved`: the wires then differ from the last symbol's state in two or more
+        # places). Then the last cycle of the window takes symbols as usual. `known`:
+        # `last` holds the state the last ack transition acked (not after power-up, where
+        # the wires' state is whatever the far end left, nor after a reset that cut a
+        # window between its transition and its end).
+        owed = Signal(reset_less=True)         # a held-back EOP's ack is not yet made
+        known = Signal(reset_less=True)
+        trusted = Signal()                     # `known` as the transition was made
+        moved = Signal()
         starting = Signal(range(8), init=7)
         with m.If(starting != 0):
-            m.d.sync += [starting.eq(starting - 1), last.eq(wires)]
+            m.d.sync += starting.eq(starting - 1)
             with m.If(starting == 5):
-                m.d.sync += ack.eq(~ack)
-
-        diff = wires ^ last
-        ones = Signal(3)
-        m.d.comb += ones.eq(sum(diff[i] for i in range(7)))
+                m.d.sync += [ack.eq(~ack), owed.eq(0), moved.eq(owed), known.eq(0),
+                             trusted.eq(known)]
+            with m.If(starting == 2):
+                # (`last` still holds the state before the reset.)
+                m.d.sync += [last.eq(wires), moved.eq(moved | (trusted & (ones >= 2)))]
+            with m.If((starting == 1) & ~moved):
+                m.d.sync += last.eq(wires)
+            with m.If(starting == 1):
+                m.d.sync += known.eq(1)
 
         nibble = Signal(4)
         is_data = Signal()
@@ -392,6 +420,7 @@ class Receiver(wiring.Component):
         parity = Signal()
         bad = Signal()                         # an illegal symbol (already counted)
         long = Signal()                        # more than 18 nibbles
+        tainted = Signal()                     # the rest of a packet a reset cut
         inside = (index != 0) | bad | long     # a packet was begun
 
         # Something waits for too long: a lone changed wire (taken as an illegal symbol),
@@ -410,7 +439,7 @@ class Receiver(wiring.Component):
         key = nibbles[8:40]
 
         def restart():
-            m.d.sync += [index.eq(0), parity.eq(0), bad.eq(0), long.eq(0)]
+            m.d.sync += [index.eq(0), parity.eq(0), bad.eq(0), long.eq(0), tainted.eq(0)]
 
         def deliver():
             m.d.sync += [out.valid.eq(1), out.payload.key.eq(key),
@@ -438,12 +467,15 @@ class Receiver(wiring.Component):
                                 m.d.sync += nibbles[4 * i:4 * i + 4].eq(nibble)
             with m.Elif(is_eop):
                 restart()
-                with m.If(odd & header_ok & key_ok):
+                with m.If(tainted):
+                    m.d.sync += ack.eq(~ack)         # dropped: a framing error
+                    _saturating_inc(m, self.framing_errors, 1)
+                with m.Elif(odd & header_ok & key_ok):
                     with m.If(~out.valid | taken):
                         deliver()
                         m.d.sync += ack.eq(~ack)
                     with m.Else():
-                        m.d.sync += done.eq(1)       # ack when the output is free
+                        m.d.sync += [done.eq(1), owed.eq(1)]  # ack when the output is free
                 with m.Else():
                     m.d.sync += ack.eq(~ack)
                     _saturating_inc(m, self.framing_errors, framing)
@@ -453,13 +485,32 @@ class Receiver(wiring.Component):
             with m.Else():
                 m.d.sync += [ack.eq(~ack), bad.eq(1)]
                 _saturating_inc(m, self.symbol_errors, 1)
+        # A packet cut by a reset: its tail must not pass for a packet (`cut`: a packet
+        # was begun at the last symbol taken; not reset), so it is dropped at its EOP
+        # (`tainted`) as a framing error, as it would be without `cut` but for a tail
+        # that looks like a whole packet. A symbol the start
+        # window absorbs is still a symbol, acked by the ready transition: its nibble
+        # begins the next packet, or it ends the cut one.
+        cut = Signal(reset_less=True)
+        with m.If(take):
+            m.d.sync += cut.eq(~is_eop)
+        absorbed = (((starting == 2) & trusted) | ((starting == 1) & ~moved)) & \
+            ~ResetSignal("sync")
+        with m.If(absorbed & is_eop):
+            m.d.sync += cut.eq(0)
+        with m.If(absorbed & is_data & ~cut):
+            m.d.sync += [nibbles[0:4].eq(nibble), index.eq(1), parity.eq(nibble.xor()),
+                         cut.eq(1)]
+        with m.If((starting == 1) & cut & (index == 0) & ~(absorbed & is_eop)):
+            m.d.sync += tainted.eq(1)
         with m.If(silence & ~take):
+            m.d.sync += cut.eq(0)
             restart()
             m.d.sync += ack.eq(~ack)
             _saturating_inc(m, self.framing_errors, 1)
         with m.If(done & taken):
             deliver()
-            m.d.sync += [done.eq(0), ack.eq(~ack)]
+            m.d.sync += [done.eq(0), ack.eq(~ack), owed.eq(0)]
         return m
 
 

@@ -566,15 +566,24 @@ class RxProps(Elaboratable):
             m.d.comb += Assume(~(inside & ~wait & (idle >= 1) & good) | self.send)
         if self.polite:
             m.d.comb += Assume(~self.send | ((since_rst >= self.polite) & ~rst))
+        # A reset after the garbage starts the settling again: the start window takes
+        # the change at the pins as a symbol (it cannot tell the garbage's last change
+        # from a symbol; a real far end's symbol it must keep, issue 10), and the silence
+        # rule ends that packet one timeout later. So the far end returns to the protocol
+        # `quiet` cycles after the later of its turn and the FPGA's last reset (a cost,
+        # README: a far end that sends garbage, then a reset, then a symbol within a
+        # timeout of it can see one ack out of step, and its own timeout recovers).
+        calm = Signal(range(64), init=63 if self.keep else 0, reset_less=True)
         if not self.keep:
-            m.d.comb += Assume(~go | ~good | (since_turn >= quiet))
+            m.d.sync += calm.eq(Mux(rst | ~good, 0, Mux(calm == 63, 63, calm + 1)))
+            m.d.comb += Assume(~go | ~good | ((since_turn >= quiet) & (calm >= quiet)))
             go = go & good
         m.d.sync += [fe.eq(Mux(good, Mux(go, fe ^ code, fe), self.raw)),
                      wait.eq(go | (wait & ~ack_tr & good)),
                      age.eq(Mux(go | rst, 0, Mux(age == 31, 31, age + 1)))]
         # (R1) every symbol is acked within `self.latency` cycles of appearing or of the
         # end of a reset (the ready transition acks the symbol on the wires at a reset) ...
-        settled = good & (since_turn >= quiet)
+        settled = good & (since_turn >= quiet) & (calm >= quiet)
         if not self.backpressure:
             m.d.comb += Assert(~settled | ~wait | (age <= self.latency))
         # ... and the ack makes no transition nobody asked for, but ready transitions
@@ -792,4 +801,18 @@ def test_link_rx_delivers_exactly_the_good_packets_sent_deep():
 def test_link_tx_sends_each_packet_whole_and_in_order_deep():
     p = TxProps(content="short")
     passed, log = prove(p, _ports(p, TX_PORTS), "link_tx_content_deep", depth=36, mode="bmc")
+    assert passed, log
+
+
+def test_link_rx_acks_each_symbol_once_with_resets_anywhere():
+    """The FPGA may reset in any cycle while the far end (which is not reset) goes on
+    sending, as fast as the cycle after it sees an ack. The Receiver takes the cycle after
+    its ready transition as usual when the far end must have been waiting for that
+    transition (an EOP's ack was held back, or a whole symbol was at the pins before it),
+    and absorbs it otherwise (a symbol that crossed the transition on the cable). This
+    checks that the inference never acks a symbol twice: its first draft did (18 cycles)
+    when a reset cut a start window after its transition, so that the symbol at the pins
+    had been acked already; `known` now stops the inference until a window ends."""
+    p = RxProps(keep=True, **dict(RX_KEEP, polite=0))
+    passed, log = prove(p, _ports(p, RX_PORTS), "link_rx_keep_resets", depth=24, mode="bmc")
     assert passed, log

@@ -9,7 +9,7 @@ import random
 
 import cocotb
 import pytest
-from cocotb.triggers import FallingEdge, ReadOnly, Timer
+from cocotb.triggers import FallingEdge, ReadOnly, SimTimeoutError, Timer, with_timeout
 from npod.flow.verilator import Simulation, config
 from npod.hdl.spinnlink import PacketLayout, Receiver
 from npod.hdl.top import Config
@@ -33,8 +33,8 @@ ROBOT_HZ = Config().clk_hz
 class Packets:
     """The receiver's output stream, read as packets through the gateware's layout."""
 
-    def __init__(self, dut):
-        self.sink = StreamSink.on(dut, "packets", layout=PacketLayout, ready=1)
+    def __init__(self, dut, **kw):
+        self.sink = StreamSink.on(dut, "packets", layout=PacketLayout, ready=1, **kw)
 
     @property
     def got(self):
@@ -245,6 +245,49 @@ async def defect1_reset_never_leaves_an_eop_unacked(dut):
         dut.packets__ready.value = 1
         await Timer(20 * period, "ps")
     assert stuck == [], f"EOP never acked after a reset at (cycles after the EOP) {stuck}"
+
+
+@cocotb.test()
+async def a_reset_costs_at_most_one_packet_and_never_stalls_a_fast_far_end(dut):
+    """Resets of 1-5 cycles at random moments while a far end faster than a clock (it
+    answers an ack within 1-15 ns) sends packets back to back: no symbol waits for its
+    ack (the ready transition acks the symbol at the pins, and the far end's answer to
+    it is taken), and at most the one packet the reset cut is lost, the rest in order.
+    On the Receiver before the start window's last cycle followed the wires, every
+    case here stalled the far end until its own timeout (a third of the fault campaign's
+    FPGA resets, whose far end answers in 2-60 ns), and a reset just before a packet lost
+    that packet too (its first nibble absorbed)."""
+    period = config()["period_ps"]
+    rng = random.Random(config()["seed"] + 10)
+    problems = []
+    for case in range(48):
+        drv = LinkSource(LinkBus.from_prefix(dut, "link"),
+                         gap_ps=lambda: rng.randint(1_000, 15_000), ack_timeout_ps=3_000_000)
+        sink = Packets(dut, reset=None)       # what came before the reset counts
+        await reset_and_ready(dut, drv)
+        await settle(dut)
+        sent = [Packet(0x100 + 16 * case + i) for i in range(6)]
+
+        async def send_all():
+            for p in sent:
+                await drv.send_now(p)
+
+        task = cocotb.start_soon(send_all())
+        await Timer(rng.randrange(20 * period, 120 * period), "ps")
+        await reset(dut, cycles=rng.randint(1, 5))
+        try:
+            await with_timeout(task, 20, "us")
+        except SimTimeoutError:
+            problems.append((case, "stall"))
+        await Timer(1, "us")
+        got = sink.got
+        kept = [p for p in sent if p in got]
+        if len(sent) - len(kept) > 1 or got != kept:
+            problems.append((case, f"{len(sent) - len(kept)} lost"))
+        drv.kill()
+        sink.sink.kill()
+        await Timer(20 * period, "ps")
+    assert problems == [], f"resets that stalled the far end or lost more: {problems}"
 
 
 @cocotb.test()
