@@ -307,7 +307,10 @@ class Receiver(wiring.Component):
     ``parity_errors``, ``header_errors`` (a packet type other than multicast, or
     emergency routed) and ``key_drops`` (a key outside the filter). Every symbol is
     acked, so the far end is never stuck, and the next EOP brings the receiver back in
-    step by itself.
+    step by itself. An illegal symbol where the packet has all its nibbles is its EOP hit
+    by a fault (a sender that keeps the protocol sends nothing else there): that packet
+    is dropped and the next one starts clean. A packet a reset cut is dropped at its EOP
+    as a framing error, even if its tail looks like a whole packet.
 
     Interface for a formal harness: ``link.ack`` toggles only at a symbol taken (at the
     edge that takes it), at the edge where a held-back EOP's packet moves to the output,
@@ -449,6 +452,7 @@ class Receiver(wiring.Component):
         with m.If(taken):
             m.d.sync += out.valid.eq(0)
         good_length = Mux(flag, index == 18, index == 10)
+        complete = ~bad & ~long & good_length
         framing = ~bad & (long | ~good_length)
         odd = ~bad & ~framing & parity
         header_ok = nibbles[4:8] == 0          # multicast, not emergency routed
@@ -483,8 +487,15 @@ class Receiver(wiring.Component):
                     _saturating_inc(m, self.header_errors, odd & ~header_ok)
                     _saturating_inc(m, self.key_drops, odd & header_ok & ~key_ok)
             with m.Else():
-                m.d.sync += [ack.eq(~ack), bad.eq(1)]
+                m.d.sync += ack.eq(~ack)
                 _saturating_inc(m, self.symbol_errors, 1)
+                with m.If(complete):
+                    # The packet had all its nibbles, so a sender that keeps the protocol
+                    # sent its EOP: this was that EOP, hit by a fault. The packet is
+                    # dropped and the next one starts clean (not merged into this one).
+                    restart()
+                with m.Else():
+                    m.d.sync += bad.eq(1)
         # A packet cut by a reset: its tail must not pass for a packet (`cut`: a packet
         # was begun at the last symbol taken; not reset), so it is dropped at its EOP
         # (`tainted`) as a framing error, as it would be without `cut` but for a tail
@@ -493,7 +504,7 @@ class Receiver(wiring.Component):
         # begins the next packet, or it ends the cut one.
         cut = Signal(reset_less=True)
         with m.If(take):
-            m.d.sync += cut.eq(~is_eop)
+            m.d.sync += cut.eq(~is_eop & (is_data | ~complete))
         absorbed = (((starting == 2) & trusted) | ((starting == 1) & ~moved)) & \
             ~ResetSignal("sync")
         with m.If(absorbed & is_eop):

@@ -104,6 +104,23 @@ async def illegal_symbols_are_dropped_and_counted(dut):
 
 
 @cocotb.test()
+async def an_eop_hit_by_a_fault_costs_only_its_packet(dut):
+    """A fault that turns a packet's EOP into an illegal symbol (a third wire with it, or
+    one of its wires missing until the lone-wire timeout) drops that packet only: a
+    packet with all its nibbles is followed by its EOP, so the next packet starts clean
+    instead of being merged into the dropped one (before this rule, the fault campaign's
+    glitches and lone wires cost two packets this way)."""
+    drv, sink = await start(dut)
+    for first in (Packet(0x1234), Packet(0x1234, 0x5555)):
+        for wrong in (EOP_WIRES | 0b0000001, EOP_WIRES | 0b0010000, 0b0100000):
+            await drv.send_raw(first.nibbles(), extra=[wrong], eop=False)
+            await drv.send_now(Packet(0x5678))
+    await Timer(1, "us")
+    assert sink.got == [Packet(0x5678)] * 6
+    assert await counters(dut) == (0, 0, 6)
+
+
+@cocotb.test()
 async def eop_in_the_wrong_place_is_dropped_and_counted(dut):
     drv, sink = await start(dut)
     await drv.send_raw(Packet(0x42).nibbles()[:5])              # short
