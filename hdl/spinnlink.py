@@ -310,7 +310,10 @@ class Receiver(wiring.Component):
     step by itself. An illegal symbol where the packet has all its nibbles is its EOP hit
     by a fault (a sender that keeps the protocol sends nothing else there): that packet
     is dropped and the next one starts clean. A packet a reset cut is dropped at its EOP
-    as a framing error, even if its tail looks like a whole packet.
+    as a framing error, even if its tail looks like a whole packet. An EOP that would
+    end no good packet (early, repeated, or a pulse on the two EOP wires) is taken only
+    once it has held for ``EOP_HOLD_CYCLES`` (8): a pulse that goes back sooner is no
+    symbol and costs no ack; a good packet's EOP is taken at once.
 
     Interface for a formal harness: ``link.ack`` toggles only at a symbol taken (at the
     edge that takes it), at the edge where a held-back EOP's packet moves to the output,
@@ -334,6 +337,9 @@ class Receiver(wiring.Component):
     parity_errors, framing_errors, symbol_errors, header_errors, key_drops : Out(8)
         Saturating counts of dropped packets and bad symbols.
     """
+
+    #: How long an EOP that ends no good packet must hold before it is taken (cycles).
+    EOP_HOLD_CYCLES = 8
 
     def __init__(self, clk_hz, timeout_s=10e-6, key_base=0, key_mask=0):
         self.timeout_cycles = _timeout_cycles(clk_hz, timeout_s)
@@ -433,7 +439,8 @@ class Receiver(wiring.Component):
         expired = wait == self.timeout_cycles
         stuck = expired & (ones == 1)
         silence = expired & (ones == 0) & inside
-        take = (starting == 0) & ~done & ((ones >= 2) | stuck)
+        eop_ok = Signal()                      # an EOP on the wires may be taken now
+        take = (starting == 0) & ~done & (((ones >= 2) & (~is_eop | eop_ok)) | stuck)
         with m.If(take | silence | done | (starting != 0) | ((ones == 0) & ~inside)):
             m.d.sync += wait.eq(0)
         with m.Elif(~expired):
@@ -453,6 +460,17 @@ class Receiver(wiring.Component):
             m.d.sync += out.valid.eq(0)
         good_length = Mux(flag, index == 18, index == 10)
         complete = ~bad & ~long & good_length
+        # An EOP that would end no good packet (a glitch on the EOP wires looks like one)
+        # is taken only once it has held for EOP_HOLD_CYCLES: a pulse that goes back
+        # before then was no symbol, costs no ack and breaks no packet. A good packet's
+        # EOP is taken at once (no cost to throughput).
+        hold = Signal(range(self.EOP_HOLD_CYCLES + 1))
+        with m.If(is_eop & ~complete & (starting == 0) & ~done):
+            with m.If(hold != self.EOP_HOLD_CYCLES):
+                m.d.sync += hold.eq(hold + 1)
+        with m.Else():
+            m.d.sync += hold.eq(0)
+        m.d.comb += eop_ok.eq(complete | (hold == self.EOP_HOLD_CYCLES))
         framing = ~bad & (long | ~good_length)
         odd = ~bad & ~framing & parity
         header_ok = nibbles[4:8] == 0          # multicast, not emergency routed

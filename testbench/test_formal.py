@@ -505,7 +505,9 @@ class RxProps(Elaboratable):
     def __init__(self, timeout=4, keep=True, backpressure=False, integrity=False,
                  key_base=0, key_mask=0, polite=0, prompt=False):
         self.polite, self.prompt = polite, prompt
-        self.latency = 8
+        # A symbol's ack: 8 cycles at most, and an EOP that ends no good packet (an early
+        # or a repeated one) waits EOP_HOLD_CYCLES more (a glitch filter for EOPs).
+        self.latency = 8 + LinkReceiver.EOP_HOLD_CYCLES
         self.timeout, self.keep, self.backpressure = timeout, keep, backpressure
         self.integrity, self.key_base, self.key_mask = integrity, key_base, key_mask
         self.send = Signal(name="send")

@@ -121,6 +121,43 @@ async def an_eop_hit_by_a_fault_costs_only_its_packet(dut):
 
 
 @cocotb.test()
+async def eop_glitches_shorter_than_the_hold_cost_nothing(dut):
+    """A pulse of 1-5 clocks on both EOP wires, between packets or inside one, is no
+    symbol: no ack, no packet lost, nothing counted (an EOP that would end no good packet
+    is taken only once it has held for ``Receiver.EOP_HOLD_CYCLES``). Before, each edge
+    of such a pulse was taken as an EOP: two acks nobody asked for, which put the far
+    end's count out of step, and the packet it hit was lost (the fault campaign's
+    rx_eop_glitch stalls)."""
+    period = config()["period_ps"]
+    drv, sink = await start(dut)
+    acks = []
+
+    async def count_acks():
+        while True:
+            await dut.link__ack.value_change
+            acks.append(width)
+
+    width = 0
+    counter = cocotb.start_soon(count_acks())
+    sent = []
+    for width in range(1, 6):
+        acks.clear()
+        await drv.glitch(EOP_WIRES, width * period)          # between packets
+        await Timer(20 * period, "ps")
+        assert acks == [], f"a {width}-clock pulse was acked {len(acks)} times"
+        p = Packet(0x100 + width)
+        await drv.send_raw(p.nibbles()[:4], eop=False)
+        await drv.glitch(EOP_WIRES, width * period)          # inside a packet
+        await Timer(20 * period, "ps")
+        await drv.send_raw(p.nibbles()[4:])
+        sent.append(p)
+    counter.cancel()
+    await Timer(1, "us")
+    assert sink.got == sent
+    assert await counters(dut) == (0, 0, 0)
+
+
+@cocotb.test()
 async def eop_in_the_wrong_place_is_dropped_and_counted(dut):
     drv, sink = await start(dut)
     await drv.send_raw(Packet(0x42).nibbles()[:5])              # short
