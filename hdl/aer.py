@@ -1,3 +1,4 @@
+# amaranth: UnusedElaboratable=no
 """AER out and AER in: 16-bit address events over a 4-phase REQ/ACK handshake.
 
 Ref: docs/spec.md §6 (the SpiNNaker team's AER bridge): 16-bit data, 4-phase
@@ -6,13 +7,20 @@ handshake, REQ and ACK both active low, data stable from REQ asserted until ACK 
 The two ends are declared once, from the initiator's side (:data:`Bus`), and flipped at
 the receiver. Inside the FPGA events move as :mod:`amaranth.lib.stream` streams; the
 asynchronous handshake lives only on these block boundaries, as in the paper.
+
+A :class:`Sender` with a spacing and no shared time base makes its own
+(``prescaler.Prescaler``) when it is made, so that a test bench can probe it; one that
+is made and never used is not worth a warning (hence the linter option on this file's
+first line).
 """
 
 from amaranth import *
 from amaranth.lib import cdc, stream, wiring
 from amaranth.lib.wiring import In, Out
 
-__all__ = ["Bus", "Sender", "Receiver", "EventSender"]
+from . import prescaler
+
+__all__ = ["Bus", "Sender", "Receiver", "EventSender", "check_spacing"]
 
 #: An AER bus seen from the sender: ``req_n`` and ``data`` out, ``ack_n`` in.
 Bus = wiring.Signature({
@@ -51,6 +59,14 @@ def _synchronised(m, name, i, synchronise, flushed=True):
     return o, flush == 0
 
 
+def check_spacing(spacing_s):
+    """Refuse a spacing (:class:`Sender`) that is not a time >= 0 s (a one-line error)."""
+    if isinstance(spacing_s, bool) or not isinstance(spacing_s, (int, float)) or \
+            not spacing_s >= 0:
+        raise ValueError(f"spacing must be a time >= 0 s, not {spacing_s!r}")
+    return spacing_s
+
+
 class Sender(wiring.Component):
     """AER out: sends the selected gait as one AER event per gait change.
 
@@ -62,7 +78,10 @@ class Sender(wiring.Component):
     With ``spacing_s`` two events start at least that long apart; a change in between
     is remembered the same way and the newest gait goes out when the time is up. (On
     SpiNNaker every packet is one spike, and two gait spikes in one network tick add up:
-    the top spaces them by more than a tick.)
+    the top spaces them by more than a tick.) The spacing counts strobes of a time base
+    of period T (``prescaler``): with S = ``spacing_s`` in cycles rounded up to whole
+    periods T, two requests start S + 1 to S + T cycles apart when the second was
+    waiting (125.00002 to 125.625 ms in the top at the defaults).
 
     The ``ack_n`` input comes from another clock domain and passes a 2-flop synchroniser.
     A new request starts only once ``ack_n`` is seen released, so after a reset in the
@@ -78,6 +97,11 @@ class Sender(wiring.Component):
     clk_hz, spacing_s : float
         The clock, and the least time from one request to the next (default 0: none;
         then ``clk_hz`` is not needed).
+    strobe_period : int or None
+        ``None`` (default): with a spacing, the sender makes its own time base, of period
+        T = ``spacing_s`` / 8 (``prescaler.period``). An int T: it takes the strobe of a
+        shared time base of that period on its ``strobe`` port (the top's); T must not be
+        longer than the spacing.
 
     Members
     -------
@@ -85,30 +109,40 @@ class Sender(wiring.Component):
         The selected gait (from the selector).
     new_mode : In(1)
         One-cycle strobe: the gait changed.
+    strobe : In(1)
+        Only with ``strobe_period``: high for one cycle every ``strobe_period`` cycles.
     aer : Out(Bus)
         The AER bus.
     busy : Out(1)
         A handshake is in flight.
     """
 
-    gait: In(2)
-    new_mode: In(1)
-    aer: Out(Bus)
-    busy: Out(1)
-
-    def __init__(self, base=0, synchronise=True, clk_hz=None, spacing_s=0):
+    def __init__(self, base=0, synchronise=True, clk_hz=None, spacing_s=0,
+                 strobe_period=None):
         if not isinstance(base, int) or not 0 <= base <= 0xffff - 3:
             raise ValueError(f"AER base address must be an integer in 0..0xfffc, not {base!r}")
         self.base = base
         self.synchronise = _check_synchronise(synchronise)
-        if isinstance(spacing_s, bool) or not isinstance(spacing_s, (int, float)) or \
-                not spacing_s >= 0:
-            raise ValueError(f"spacing must be a time >= 0 s, not {spacing_s!r}")
+        check_spacing(spacing_s)
         if spacing_s and (isinstance(clk_hz, bool) or not isinstance(clk_hz, (int, float))
                           or not clk_hz > 0):
             raise ValueError(f"a spacing needs the clock: clk_hz must be > 0, not {clk_hz!r}")
-        self.spacing_cycles = round(clk_hz * spacing_s) if spacing_s else 0
-        super().__init__()
+        self.spacing_cycles = prescaler.cycles(clk_hz, spacing_s) if spacing_s else 0
+        self.own_time_base = strobe_period is None
+        if self.own_time_base:
+            strobe_period = prescaler.period(clk_hz, spacing_s) if spacing_s else 1
+        prescaler.check_period(strobe_period, self.spacing_cycles or None, "the spacing")
+        self.strobe_period = strobe_period
+        #: The sender's own time base (``None`` without a spacing or with a shared one).
+        self.time_base = (prescaler.Prescaler(strobe_period)
+                          if self.own_time_base and spacing_s else None)
+        self.spacing_strobes = (prescaler.strobes(self.spacing_cycles, strobe_period)
+                                if spacing_s else 0)
+        members = {"gait": In(2), "new_mode": In(1)}
+        if not self.own_time_base:
+            members["strobe"] = In(1)
+        members.update({"aer": Out(Bus), "busy": Out(1)})
+        super().__init__(members)
 
     def elaborate(self, platform):
         m = Module()
@@ -122,12 +156,18 @@ class Sender(wiring.Component):
             self.busy.eq(~self.aer.req_n | release),
         ]
 
-        # The spacing: cycles until the next request may start.
-        if self.spacing_cycles > 1:
-            wait = Signal(range(self.spacing_cycles))
-            spaced = wait == 0
-            with m.If(~spaced):
-                m.d.sync += wait.eq(wait - 1)
+        # The spacing: strobes until the next request may start. A request starts at
+        # any cycle, and the next strobe may be 1 to T cycles later: the wait counts
+        # spacing_strobes + 1 of them, and the request may go in the cycle of the last.
+        if self.spacing_strobes:
+            if self.time_base is not None:
+                m.submodules.time_base = self.time_base
+                strobe = self.time_base.strobe
+            else:
+                strobe = self.strobe
+            m.submodules.wait = wait = prescaler.StrobeCounter(self.spacing_strobes + 1)
+            m.d.comb += wait.strobe.eq(strobe)
+            spaced = wait.done | wait.last
         else:
             wait, spaced = None, C(1)
 
@@ -138,7 +178,7 @@ class Sender(wiring.Component):
             with m.If((self.new_mode | pending) & ack & trusted & spaced):
                 m.d.sync += [sent.eq(self.gait), self.aer.req_n.eq(0), pending.eq(0)]
                 if wait is not None:
-                    m.d.sync += wait.eq(self.spacing_cycles - 1)
+                    m.d.comb += wait.restart.eq(1)
         with m.Elif(~self.aer.req_n):
             with m.If(~ack):                       # acknowledged: withdraw the request
                 m.d.sync += [self.aer.req_n.eq(1), release.eq(1)]

@@ -1,11 +1,18 @@
+# amaranth: UnusedElaboratable=no
 """CPG pattern selector: two push buttons choose the gait, two LEDs show it.
 
 Ref: Gutierrez-Galan et al. 2020, section 3.1 ("CPG pattern selector"); docs/spec.md §1.
+
+A block built alone makes its own time base (``prescaler.Prescaler``) when it is made,
+so that a test bench can probe it; one that is made and never used is not worth a
+warning (hence the linter option on this file's first line).
 """
 
 from amaranth import *
 from amaranth.lib import cdc, enum, wiring
 from amaranth.lib.wiring import In, Out
+
+from . import prescaler
 
 __all__ = ["Gait", "Debouncer", "GaitSelector"]
 
@@ -26,19 +33,26 @@ class Debouncer(wiring.Component):
     """Synchronise an asynchronous, bouncing switch and accept only a steady level.
 
     The input passes a 2-flop synchroniser; the output takes the synchronised level once
-    it has differed from the output for ``cycles`` consecutive clock cycles. The counter
+    it has differed from the output in every cycle for ``strobes`` + 1 strobes of the
+    time base (``prescaler.Prescaler``, period T cycles). Any cycle in which the
+    synchronised input agrees with the output again restarts the count, so a bounce
+    still restarts it. The first strobe may come at once or T - 1 cycles later, hence
+    one strobe more: with the level settled (synchronised) from cycle c on, the output
+    shows it from cycle c + d, ``strobes * T + 1 <= d <= strobes * T + T``. The counter
     counts only while the input disagrees with the output, so a switch at rest costs no
     toggling (which keeps simulation fast).
 
     Parameters
     ----------
-    cycles : int
-        Clock cycles the input must stay steady before the output follows (>= 1).
+    strobes : int
+        Whole periods T the input must stay steady for (>= 1).
 
     Members
     -------
     i : In(1)
         The raw switch level (asynchronous).
+    strobe : In(1)
+        The time base: high for one cycle every T cycles.
     o : Out(1)
         The debounced level.
     accept : Out(1)
@@ -47,27 +61,29 @@ class Debouncer(wiring.Component):
     """
 
     i: In(1)
+    strobe: In(1)
     o: Out(1)
     accept: Out(1)
 
-    def __init__(self, cycles):
-        if not isinstance(cycles, int) or cycles < 1:
-            raise ValueError(f"debounce cycles must be a positive integer, not {cycles!r}")
-        self._cycles = cycles
+    def __init__(self, strobes):
+        if isinstance(strobes, bool) or not isinstance(strobes, int) or strobes < 1:
+            raise ValueError(f"debounce strobes must be a positive integer, not {strobes!r}")
+        self._strobes = strobes
         super().__init__()
 
     def elaborate(self, platform):
         m = Module()
         synced = Signal()
         m.submodules.sync = cdc.FFSynchronizer(self.i, synced)
-        count = Signal(range(self._cycles))
-        with m.If(synced == self.o):
-            m.d.sync += count.eq(0)
-        with m.Elif(count == self._cycles - 1):
-            m.d.comb += self.accept.eq(1)
-            m.d.sync += [self.o.eq(synced), count.eq(0)]
-        with m.Else():
-            m.d.sync += count.eq(count + 1)
+        m.submodules.steady = steady = prescaler.StrobeCounter(self._strobes + 1,
+                                                                 hold=False)
+        # Restarted by a cycle that agrees with the output and at the acceptance itself
+        # (the count does not hold; the next level starts from zero).
+        m.d.comb += [steady.strobe.eq(self.strobe),
+                     steady.restart.eq((synced == self.o) | steady.last),
+                     self.accept.eq((synced != self.o) & steady.last)]
+        with m.If(self.accept):
+            m.d.sync += self.o.eq(synced)
         return m
 
 
@@ -92,14 +108,26 @@ class GaitSelector(wiring.Component):
         Clock frequency (the board's is ``top.Config.clk_hz``, 48 MHz).
     debounce_s : float
         How long a button must be steady before it counts (default 5 ms, which covers
-        the bounce of common tactile switches; a parameter for other switches).
+        the bounce of common tactile switches; a parameter for other switches). A level
+        is accepted only after it has been steady for at least ``debounce_s``: with D =
+        ``debounce_s`` in cycles rounded up to whole periods T of the time base, ``buttons``
+        shows it D + 1 to D + T cycles after the synchronised level settled (5.00002 to
+        5.625 ms at the defaults); any cycle in which the button reads the old level
+        again restarts the wait.
     active_low : bool
         Whether a pressed button reads 0 (default: pressed reads 1).
+    strobe_period : int or None
+        ``None`` (default): the selector makes its own time base, of period T =
+        ``debounce_s`` / 8 (``prescaler.period``). An int T: the selector takes the strobe
+        of a shared time base of that period on its ``strobe`` port (the top's); T must
+        not be longer than the debounce time.
 
     Members
     -------
     up, down : In(1)
         Raw button levels, asynchronous and bouncing.
+    strobe : In(1)
+        Only with ``strobe_period``: high for one cycle every ``strobe_period`` cycles.
     buttons : Out(2)
         Debounced levels (bit 0 up, bit 1 down), pressed = 1.
     gait : Out(Gait)
@@ -110,31 +138,38 @@ class GaitSelector(wiring.Component):
         The gait in binary, for the two gait LEDs.
     """
 
-    up: In(1)
-    down: In(1)
-    buttons: Out(2)
-    gait: Out(Gait, init=Gait.HOME)
-    new_mode: Out(1)
-    leds: Out(2)
-
-    def __init__(self, clk_hz, debounce_s=5e-3, active_low=False):
-        for name, value in (("clk_hz", clk_hz), ("debounce_s", debounce_s)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise TypeError(f"{name} must be a number, not {value!r}")
-        if not clk_hz > 0:
-            raise ValueError(f"clock frequency must be positive, not {clk_hz!r}")
-        if not debounce_s > 0:
-            raise ValueError(f"debounce time must be positive, not {debounce_s!r}")
+    def __init__(self, clk_hz, debounce_s=5e-3, active_low=False, strobe_period=None):
+        prescaler.check_clock(clk_hz)
+        prescaler.check_time("debounce_s", debounce_s, "debounce time")
         self.clk_hz = clk_hz
         self.debounce_s = debounce_s
-        self.debounce_cycles = max(1, round(debounce_s * clk_hz))
+        self.debounce_cycles = prescaler.cycles(clk_hz, debounce_s)
+        self.own_time_base = strobe_period is None
+        if self.own_time_base:
+            strobe_period = prescaler.period(clk_hz, debounce_s)
+        prescaler.check_period(strobe_period, self.debounce_cycles, "the debounce time")
+        self.strobe_period = strobe_period
+        #: The selector's own time base (``None`` when it takes a shared one).
+        self.time_base = prescaler.Prescaler(strobe_period) if self.own_time_base else None
+        self.debounce_strobes = prescaler.strobes(self.debounce_cycles, strobe_period)
         self.active_low = active_low
-        super().__init__()
+        members = {"up": In(1), "down": In(1)}
+        if not self.own_time_base:
+            members["strobe"] = In(1)
+        members.update({"buttons": Out(2), "gait": Out(Gait, init=Gait.HOME),
+                        "new_mode": Out(1), "leds": Out(2)})
+        super().__init__(members)
 
     def elaborate(self, platform):
         m = Module()
-        m.submodules.db_up = db_up = Debouncer(self.debounce_cycles)
-        m.submodules.db_down = db_down = Debouncer(self.debounce_cycles)
+        if self.own_time_base:
+            m.submodules.time_base = self.time_base
+            strobe = self.time_base.strobe
+        else:
+            strobe = self.strobe
+        m.submodules.db_up = db_up = Debouncer(self.debounce_strobes)
+        m.submodules.db_down = db_down = Debouncer(self.debounce_strobes)
+        m.d.comb += [db_up.strobe.eq(strobe), db_down.strobe.eq(strobe)]
         if self.active_low:
             m.d.comb += [db_up.i.eq(~self.up), db_down.i.eq(~self.down)]
         else:

@@ -19,7 +19,7 @@ from amaranth.lib import data, wiring
 from amaranth.lib.wiring import In, Out
 
 from ..spinnaker import keys
-from . import aer
+from . import aer, prescaler
 from .calibration import CALIBRATION
 from .decoder import PatternDecoder
 from .pwm import N_SERVOS, PWMBlock
@@ -38,6 +38,11 @@ class Config:
     clk_hz : the board's clock (the ZTEX 2.13c's 48 MHz oscillator, docs/spec.md §7.3):
         the one place the project states it; everything else derives it from here.
     debounce_s, buttons_active_low : the gait buttons (see ``selector.GaitSelector``).
+        The debounce, the gait spacing and the gait refresh count the strobes of one
+        shared time base (``prescaler``) of period T = an eighth of the shortest of the
+        three (rounded down to whole cycles, at least one): 625 us at the defaults. Each
+        time is rounded up to whole T; it then holds as at least that long and at most
+        T longer (each block states its bounds in cycles).
     gait_base : AER address of walk; gait g is sent as ``gait_base + g``.
     key_base : routing-key bits ORed onto every event sent to SpiNNaker. With the
         defaults, gait g leaves as key ``keys.GAIT.base | g``, the key the sPyNNaker
@@ -59,7 +64,9 @@ class Config:
         (default 0.5 s, five ticks; docs/spec.md §5.5): a gait packet lost on the link
         (a fault, a far-end reset) is replaced within one period, and SpiNNaker's
         network takes a repeated spike of the running gait as a no-op from two ticks
-        after the gait's start on -- hence no faster than that. ``None`` turns it off.
+        after the gait's start on -- hence no faster than that. The first refresh comes
+        1 cycle to T after the period from the change, the next ones exactly one period
+        apart. ``None`` turns it off.
         Both assume the board's ``keys.TIME_SCALE_FACTOR``: run the board at another
         factor and scale them with it.
     frame_hz, calibration : the servos (see ``pwm.PWMBlock``, ``calibration``).
@@ -128,21 +135,34 @@ class NeuroPod(wiring.Component):
         # They are used exactly when the top is: if a later block refuses its part of the
         # configuration, the earlier ones are dropped unused, which is not worth a warning
         # (hence the linter option on this file's first line; the top itself still warns).
-        self.selector = GaitSelector(config.clk_hz, config.debounce_s,
-                                     config.buttons_active_low)
-        self.aer_out = aer.Sender(base=config.gait_base, synchronise=False,
-                                  clk_hz=config.clk_hz, spacing_s=config.gait_spacing_s)
-        self.aer_spinn = AerSpinn(config.clk_hz, config.key_base, config.tx_timeout_s,
-                                  config.rx_timeout_s, synchronise=False,
-                                  rx_key_base=config.rx_key_base,
-                                  rx_key_mask=config.rx_key_mask)
+        #
+        # The three slow timers (debounce, gait spacing, gait refresh) count the strobes
+        # of one shared time base (``prescaler``), period T = an eighth of the shortest.
+        prescaler.check_clock(config.clk_hz)
+        prescaler.check_time("debounce_s", config.debounce_s, "debounce time")
+        aer.check_spacing(config.gait_spacing_s)
         refresh = config.gait_refresh_s
         if refresh is not None and (isinstance(refresh, bool) or
                                     not isinstance(refresh, (int, float)) or
                                     not 1e-6 <= refresh <= 60.0):
             raise ValueError(f"gait refresh period must be None or 1e-6..60 s, "
                              f"not {refresh!r}")
-        self.refresh_cycles = None if refresh is None else round(config.clk_hz * refresh)
+        period = prescaler.period(config.clk_hz, config.debounce_s, config.gait_spacing_s,
+                                  refresh)
+        self.time_base = prescaler.Prescaler(period)
+        self.refresh_cycles = None if refresh is None else prescaler.cycles(config.clk_hz,
+                                                                            refresh)
+        self.refresh_strobes = None if refresh is None else prescaler.strobes(
+            self.refresh_cycles, period)
+        self.selector = GaitSelector(config.clk_hz, config.debounce_s,
+                                     config.buttons_active_low, strobe_period=period)
+        self.aer_out = aer.Sender(base=config.gait_base, synchronise=False,
+                                  clk_hz=config.clk_hz, spacing_s=config.gait_spacing_s,
+                                  strobe_period=period)
+        self.aer_spinn = AerSpinn(config.clk_hz, config.key_base, config.tx_timeout_s,
+                                  config.rx_timeout_s, synchronise=False,
+                                  rx_key_base=config.rx_key_base,
+                                  rx_key_mask=config.rx_key_mask)
         self.aer_in = aer.Receiver(synchronise=False)
         self.decoder = PatternDecoder(error_bits=8)
         self.pwm_block = PWMBlock(config.clk_hz, config.frame_hz, config.calibration)
@@ -150,6 +170,7 @@ class NeuroPod(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
+        m.submodules.time_base = time_base = self.time_base
         m.submodules.selector = sel = self.selector
         m.submodules.aer_out = out = self.aer_out
         m.submodules.aer_spinn = link = self.aer_spinn
@@ -160,19 +181,27 @@ class NeuroPod(wiring.Component):
         m.d.comb += [
             sel.up.eq(self.up), sel.down.eq(self.down), self.leds.eq(sel.leds),
             out.gait.eq(sel.gait),
+            sel.strobe.eq(time_base.strobe), out.strobe.eq(time_base.strobe),
         ]
         # The gait refresh: the current gait is sent again every refresh period (the
         # period restarts at each gait change); nothing at home, before the first gait
         # was chosen (the network stays idle until told one). Ref: docs/spec.md §5.5.
+        # It counts strobes of the time base: R = refresh_strobes periods T (the refresh
+        # time rounded up to whole T). A gait change comes at any cycle, so the strobe
+        # after it is skipped: the first refresh comes R + 1 to R + T cycles after the
+        # change; a refresh comes at a strobe, so the next comes exactly R later.
         if self.refresh_cycles is None:
             m.d.comb += out.new_mode.eq(sel.new_mode)
         else:
-            timer = Signal(range(self.refresh_cycles))
-            tick = (timer == self.refresh_cycles - 1) & (sel.gait != Gait.HOME)
-            with m.If(sel.new_mode | tick):
-                m.d.sync += timer.eq(0)
-            with m.Else():
-                m.d.sync += timer.eq(timer + 1)
+            m.submodules.refresh = refresh = prescaler.StrobeCounter(self.refresh_strobes)
+            skip = Signal()                     # the first strobe after a change
+            with m.If(sel.new_mode):
+                m.d.sync += skip.eq(1)
+            with m.Elif(time_base.strobe):
+                m.d.sync += skip.eq(0)
+            tick = refresh.last & (sel.gait != Gait.HOME)
+            m.d.comb += [refresh.strobe.eq(time_base.strobe & ~skip),
+                         refresh.restart.eq(sel.new_mode | tick)]
             m.d.comb += out.new_mode.eq(sel.new_mode | tick)
         wiring.connect(m, out.aer, link.aer_in)
         wiring.connect(m, link.tx, wiring.flipped(self.tx))

@@ -144,7 +144,7 @@ def _spaced():
 async def spacing_keeps_events_apart_and_sends_the_newest(dut):
     """With a spacing (the top's: more than a network tick), changes closer than it go
     out as one event of the newest gait, when the spacing is over; a change after it goes
-    at once."""
+    at once. (testbench/test_prescaler.py measures the bounds at every phase.)"""
     far = sink(dut)
     await reset(dut)
     starts = []
@@ -166,7 +166,9 @@ async def spacing_keeps_events_apart_and_sends_the_newest(dut):
     await Timer(2 * SPACING_US, "us")
     assert addresses(far) == [BASE + 1, BASE + 0]
     gap = (starts[1][0] - starts[0][0]) / (Config().clk_hz * 1e-6)
-    assert SPACING_US <= gap < SPACING_US + 0.2, f"events {gap:.2f} us apart"
+    # The spacing counts strobes of the sender's own time base, an eighth of the
+    # spacing (hdl/prescaler.py): at least the spacing, at most one period more.
+    assert SPACING_US < gap <= SPACING_US * 9 / 8, f"events {gap:.2f} us apart"
     await change(dut, 2)                         # after the spacing: at once
     await Timer(1, "us")
     assert addresses(far) == [BASE + 2]
