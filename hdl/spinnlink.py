@@ -441,15 +441,26 @@ class Receiver(wiring.Component):
         silence = expired & (ones == 0) & inside
         eop_ok = Signal()                      # an EOP on the wires may be taken now
         take = (starting == 0) & ~done & (((ones >= 2) & (~is_eop | eop_ok)) | stuck)
-        with m.If(take | silence | done | (starting != 0) | ((ones == 0) & ~inside)):
+        # (`wait` also times how long an EOP that would end no good packet has held.)
+        suspect = Signal()
+        suspected = Signal()
+        m.d.sync += suspected.eq(suspect)
+        with m.If(take | silence | done | (starting != 0) | ((ones == 0) & ~inside) |
+                  (suspect & ~suspected)):
             m.d.sync += wait.eq(0)
         with m.Elif(~expired):
             m.d.sync += wait.eq(wait + 1)
         flag = nibbles[1]
-        key = nibbles[8:40]
+        # The header and the key filter are checked nibble by nibble as they arrive, so
+        # only the key bits outside the filter's mask are kept: a key that passes has the
+        # base in the others.
+        header_ok = Signal(init=1)             # multicast, not emergency routed, so far
+        key_ok = Signal(init=1)                # the key's nibbles so far pass the filter
+        key = (nibbles[8:40] & (~self.key_mask & 0xffffffff)) | self.key_base
 
         def restart():
-            m.d.sync += [index.eq(0), parity.eq(0), bad.eq(0), long.eq(0), tainted.eq(0)]
+            m.d.sync += [index.eq(0), parity.eq(0), bad.eq(0), long.eq(0), tainted.eq(0),
+                         header_ok.eq(1), key_ok.eq(1)]
 
         def deliver():
             m.d.sync += [out.valid.eq(1), out.payload.key.eq(key),
@@ -464,17 +475,11 @@ class Receiver(wiring.Component):
         # is taken only once it has held for EOP_HOLD_CYCLES: a pulse that goes back
         # before then was no symbol, costs no ack and breaks no packet. A good packet's
         # EOP is taken at once (no cost to throughput).
-        hold = Signal(range(self.EOP_HOLD_CYCLES + 1))
-        with m.If(is_eop & ~complete & (starting == 0) & ~done):
-            with m.If(hold != self.EOP_HOLD_CYCLES):
-                m.d.sync += hold.eq(hold + 1)
-        with m.Else():
-            m.d.sync += hold.eq(0)
-        m.d.comb += eop_ok.eq(complete | (hold == self.EOP_HOLD_CYCLES))
+        m.d.comb += suspect.eq(is_eop & ~complete & (starting == 0) & ~done)
+        hold = min(self.EOP_HOLD_CYCLES, self.timeout_cycles)
+        m.d.comb += eop_ok.eq(complete | (suspected & (wait >= hold - 1)))
         framing = ~bad & (long | ~good_length)
         odd = ~bad & ~framing & parity
-        header_ok = nibbles[4:8] == 0          # multicast, not emergency routed
-        key_ok = (key & self.key_mask) == self.key_base
         with m.If(take):
             m.d.sync += last.eq(wires)
             with m.If(is_data):
@@ -487,6 +492,14 @@ class Receiver(wiring.Component):
                         for i in range(18):
                             with m.Case(i):
                                 m.d.sync += nibbles[4 * i:4 * i + 4].eq(nibble)
+                                if i == 1:                 # header bits 7:4
+                                    m.d.sync += header_ok.eq(nibble == 0)
+                                elif 2 <= i <= 9:          # key bits 4(i-2) + 3:0
+                                    mask = self.key_mask >> 4 * (i - 2) & 0xf
+                                    base = self.key_base >> 4 * (i - 2) & 0xf
+                                    if mask:
+                                        m.d.sync += key_ok.eq(
+                                            key_ok & ((nibble & mask) == base))
             with m.Elif(is_eop):
                 restart()
                 with m.If(tainted):

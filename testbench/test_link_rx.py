@@ -5,6 +5,7 @@ it must not change), lone-wire timeout 10 us (the default).
 """
 
 import json
+import os
 import random
 
 import cocotb
@@ -439,8 +440,53 @@ async def second_buffer_takes_a_predictive_sender(dut):
     assert all(results[c] == (True, 40, True) for c in cases), results
 
 
+#: A receive key filter with bits of the base in every nibble and a mask that splits
+#: nibbles (the top's own filter, keys.OUTPUT, is checked by test_top).
+FILTER = {"key_base": 0x12A40050, "key_mask": 0xFFFE00F3}
+
+
+def _filtered():
+    return "NPOD_TB_CONFIG" in os.environ and "key_mask" in config()
+
+
+@cocotb.test(skip="NPOD_TB_CONFIG" in os.environ and not _filtered())
+async def key_filter_delivers_exactly_the_keys_it_passes(dut):
+    """The key filter is checked nibble by nibble as the key arrives, and only the key
+    bits outside the mask are kept: a packet is delivered exactly when its key passes,
+    with its whole key, and every other is dropped and counted (``key_drops``); wrong
+    headers are still caught (``header_errors``)."""
+    rng = random.Random(config()["seed"] + 20)
+    base, mask = config()["key_base"], config()["key_mask"]
+    drv, sink = await start(dut)
+    sent, want = [], []
+    for i in range(120):
+        key = (base | (rng.getrandbits(32) & ~mask)) & 0xffffffff
+        if i % 3 == 1:                    # one bit under the mask wrong
+            key ^= 1 << rng.choice([b for b in range(32) if mask >> b & 1])
+        elif i % 3 == 2:
+            key = rng.getrandbits(32)
+        p = Packet(key, rng.getrandbits(32) if rng.random() < 0.3 else None)
+        sent.append(p)
+        if key & mask == base:
+            want.append(p)
+        await drv.send_now(p)
+    bad_header = Packet(base, header=Packet(base).header_byte() ^ 0b11000000)
+    await drv.send_now(bad_header)
+    await Timer(1, "us")
+    assert sink.got == want
+    await ReadOnly()
+    assert int(dut.key_drops.value) == len(sent) - len(want)
+    assert int(dut.header_errors.value) == 1
+
+
 @pytest.mark.parametrize("clk_hz", [ROBOT_HZ, 100e6])
 def test_link_rx(clk_hz):
     name = "link_rx" if clk_hz == ROBOT_HZ else f"link_rx_{clk_hz / 1e6:g}mhz"
     Simulation(Receiver(clk_hz), name, clk_hz=clk_hz, params={"seed": 31}).run(
         "npod.testbench.test_link_rx")
+
+
+def test_link_rx_key_filter():
+    Simulation(Receiver(ROBOT_HZ, key_base=FILTER["key_base"], key_mask=FILTER["key_mask"]),
+               "link_rx_filter", clk_hz=ROBOT_HZ, params={"seed": 31, **FILTER}).run(
+        "npod.testbench.test_link_rx", "key_filter_delivers_exactly_the_keys_it_passes")
