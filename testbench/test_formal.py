@@ -77,11 +77,17 @@ blocks' insides).
   assumption, from power-up, 12 cycles: the same (this found a symbol that crossed the
   ready transition acked twice, now fixed). A strict xfail: a far end that pauses inside
   a packet for the receive timeout draws an ack nobody asked for.
-  With NPOD_FORMAL_DEEP=1 (70 cycles, one whole packet; slow: not yet run to its end on
-  this design), a consumer that may hold the receiver off: every packet delivered is, in
-  order and once, a good packet the far end sent whole between two EOPs (10 nibbles, or
-  18 with the payload flag; odd parity; multicast, not emergency routed; key in the
-  filter), none that a reset cut into, and no good packet is lost.
+  With NPOD_FORMAL_DEEP=1 (70 cycles, one whole packet; slow), a consumer that may hold
+  the receiver off: every packet delivered is, in order and once, a good packet the far
+  end sent whole between two EOPs (10 nibbles, or 18 with the payload flag; odd parity;
+  multicast, not emergency routed; key in the filter), never the tail of one a reset cut
+  into, and no good packet is lost but the one a reset may cost: the first good packet
+  ended after a reset that came while it was being sent (or within 4 cycles of the far
+  end's last symbol, or with a symbol of it within 3 cycles of the reset) may be
+  delivered whole or dropped. (The model first tainted the first packet after any
+  reset, power-up included; the start window that keeps a symbol as the next packet's
+  first nibble made the receiver deliver such a packet, rightly, and the check failed
+  at its last step.)
 
 The counterexamples of the strict xfails are told in words in their docstrings.
 """
@@ -599,35 +605,58 @@ class RxProps(Elaboratable):
 
     def _integrity(self, m, dut, go, rst, since_rst):
         # (R2) The far end's symbols as they were sent: the packet being sent (nibbles in
-        # place, count; `taint`: a reset or the start window cut into it), and the good
-        # packets sent but not yet delivered, oldest first (at most 2: the output register
-        # and the second buffer; the far end cannot end a third before the second's EOP
-        # is acked). Good, by docs/spec.md §5.1: 10 nibbles without the payload flag or
-        # 18 with it, odd parity over the whole packet, type multicast and not emergency
-        # routed (header bits 7:4 zero), key & key_mask == key_base.
+        # place, count), and the good packets sent but not yet delivered, oldest first
+        # (at most 2: the output register and the second buffer; the far end cannot end
+        # a third before the second's EOP is acked). Good, by docs/spec.md §5.1: 10
+        # nibbles without the payload flag or 18 with it, odd parity over the whole
+        # packet, type multicast and not emergency routed (header bits 7:4 zero),
+        # key & key_mask == key_base.
+        # A reset may cost the packet in flight (README: at most one packet per reset):
+        # the first good packet ended after a reset is optional (`opt`: it may be
+        # delivered whole, or dropped, never cut) when the reset came while it was being
+        # sent, within `settle` cycles of the far end's last symbol (the receiver may not
+        # have seen it yet), or when one of its symbols came within 3 cycles of a reset.
+        # Every other good packet must be delivered, in order, once.
         cur = Signal(72, reset_less=True)
         cnt = Signal(range(20), reset_less=True)
         taint = Signal(reset_less=True)
+        settle = 4                             # the receiver's synchroniser and filter
+        since_go = Signal(range(settle + 1), init=settle, reset_less=True)
+        m.d.sync += since_go.eq(Mux(go, 0, Mux(since_go == settle, settle, since_go + 1)))
         is_eop = self.sym >= 16
         key = cur[8:40]
         flag = cur[1]
         good = (Mux(flag, cnt == 18, cnt == 10) & cur.xor() & (cur[4:8] == 0) &
-                ((key & self.key_mask) == self.key_base) & ~taint)
+                ((key & self.key_mask) == self.key_base))
         Q = [Signal(65, name=f"q{i}", reset_less=True) for i in range(2)]
         n = Signal(range(3), reset_less=True)
+        opt = Signal(65, reset_less=True)
+        has_opt = Signal(reset_less=True)
         entry = Cat(key, Mux(flag, cur[40:72], 0), flag)
         out = dut.packets
         taken = out.valid & out.ready & ~rst
         got = Cat(out.payload.key, Mux(out.payload.has_payload, out.payload.payload, 0),
                   out.payload.has_payload)
-        push = go & is_eop & good & ~rst & (since_rst >= 3)
+        end = go & is_eop & good & ~rst & (since_rst >= 3)
+        push = end & ~taint
+        # A delivery is the oldest good packet (an optional one before it was dropped,
+        # unless the two are alike: then either may have come, and the optional one may
+        # still come) or the optional packet (then it is gone).
+        as_q = taken & (n != 0) & (got == Q[0])
+        as_opt = taken & ~as_q & has_opt & (got == opt)
         with m.If(taken):
-            m.d.comb += [Assert(n != 0), Assert(got == Q[0])]
+            m.d.comb += Assert(as_q | as_opt)
+            with m.If(~(as_q & (got == opt))):
+                m.d.sync += has_opt.eq(0)
+        with m.If(end & taint):
+            m.d.comb += Assert(~has_opt & (n == 0))     # the first after a reset
+            m.d.sync += [opt.eq(entry), has_opt.eq(1)]
         with m.If(push):
             m.d.comb += Assert(~((n == 2) & ~taken))
         # The queue after a pop and a push in the same cycle.
-        n_pop = Mux(taken & (n != 0), n - 1, n)
-        q0_pop = Mux(taken, Q[1], Q[0])
+        pop = as_q
+        n_pop = Mux(pop & (n != 0), n - 1, n)
+        q0_pop = Mux(pop, Q[1], Q[0])
         with m.If(push):
             with m.If(n_pop == 0):
                 m.d.sync += [Q[0].eq(entry), n.eq(1)]
@@ -647,7 +676,9 @@ class RxProps(Elaboratable):
         with m.If(go & (since_rst < 3)):
             m.d.sync += taint.eq(1)
         with m.If(rst):                        # a reset loses what the receiver held
-            m.d.sync += [n.eq(0), taint.eq(1)]
+            m.d.sync += [n.eq(0), has_opt.eq(0)]
+            with m.If((cnt != 0) | (since_go < settle) | go):
+                m.d.sync += taint.eq(1)
 
 
 def test_decoder_one_enable_and_none_for_unknown_addresses():
