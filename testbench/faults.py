@@ -784,6 +784,13 @@ class Campaign:
             if t_gait is not None and t_rx is not None:
                 break
             await Timer(1 * US, "ps")
+        # The fault's consequences last until SpiNNaker's sender is idle again (its
+        # traffic pauses once the receive direction delivered): a sender left one ack
+        # out of step stalls on the packet after, until its own timeout; that stall
+        # (and what it costs) is this fault's, and the next fault starts on a link at
+        # rest.
+        while self.source.current is not None and _now() - end < CAP_PS:
+            await Timer(1 * US, "ps")
         # The check press: the transmit direction carries a new gait.
         t_press = _now()
         await self.press()
