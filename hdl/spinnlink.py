@@ -315,6 +315,20 @@ class Receiver(wiring.Component):
     once it has held for ``EOP_HOLD_CYCLES`` (8): a pulse that goes back sooner is no
     symbol and costs no ack; a good packet's EOP is taken at once.
 
+    A far end that waits for each ack (``far_end_waits``, a SpiNNaker chip) cannot
+    answer an ack transition sooner than 3 cycles after it (the pins' synchroniser and
+    filter). A symbol that appears sooner is a glitch, or the next symbol of a far end
+    that a forged ack (a glitch or bounce on the ack wire, an ack later than the far
+    end's timeout) put one symbol ahead; it is held. If it goes back within
+    ``EOP_HOLD_CYCLES``, it was a glitch: no symbol, no ack. If the wires move on from it
+    (the far end took our last ack for this symbol's and sent the next), it is taken as
+    it was and not acked, which puts the far end back in step. If it holds, it is taken
+    as usual. One that went back may also have been a far end one ahead whose next
+    symbol was the same and cancelled it: if nothing comes within ``timeout_s``, one ack
+    transition answers it, between packets too. A sender that runs ahead of the acks by
+    design (spI/O's predictive one) needs ``far_end_waits=False``, which leaves these
+    rules out.
+
     Interface for a formal harness: ``link.ack`` toggles only at a symbol taken (at the
     edge that takes it), at the edge where a held-back EOP's packet moves to the output,
     once at the third edge after reset, and once after ``timeout_s`` of
@@ -329,6 +343,9 @@ class Receiver(wiring.Component):
         next symbol (default 10 us).
     key_base, key_mask : int
         The key filter (default 0, 0: every key passes).
+    far_end_waits : bool
+        The far end sends a symbol only once the last one's ack has reached it (default
+        True; see above). False for a sender that runs ahead of the acks by design.
 
     Members
     -------
@@ -341,7 +358,9 @@ class Receiver(wiring.Component):
     #: How long an EOP that ends no good packet must hold before it is taken (cycles).
     EOP_HOLD_CYCLES = 8
 
-    def __init__(self, clk_hz, timeout_s=10e-6, key_base=0, key_mask=0):
+    def __init__(self, clk_hz, timeout_s=10e-6, key_base=0, key_mask=0,
+                 far_end_waits=True):
+        self.far_end_waits = bool(far_end_waits)
         self.timeout_cycles = _timeout_cycles(clk_hz, timeout_s)
         self.key_base, self.key_mask = _key_filter(key_base, key_mask)
         super().__init__({
@@ -410,15 +429,28 @@ class Receiver(wiring.Component):
             with m.If(starting == 1):
                 m.d.sync += known.eq(1)
 
-        nibble = Signal(4)
-        is_data = Signal()
-        is_eop = Signal()
+        nibble = nibble_w = Signal(4)          # the symbol on the wires
+        is_data = is_data_w = Signal()
+        is_eop = is_eop_w = Signal()
         with m.Switch(diff):
             for value, code in enumerate(CODE):
                 with m.Case(code):
-                    m.d.comb += [nibble.eq(value), is_data.eq(1)]
+                    m.d.comb += [nibble_w.eq(value), is_data_w.eq(1)]
             with m.Case(EOP):
-                m.d.comb += is_eop.eq(1)
+                m.d.comb += is_eop_w.eq(1)
+        waits = self.far_end_waits
+        if waits:
+            # The symbol taken: the one on the wires, or (`run_ahead`, below) the one
+            # that was on them in the cycle before (its decoding, kept for one cycle).
+            run_ahead = Signal()
+            nibble_d = Signal(4, reset_less=True)
+            is_data_d = Signal(reset_less=True)
+            is_eop_d = Signal(reset_less=True)
+            m.d.sync += [nibble_d.eq(nibble_w), is_data_d.eq(is_data_w),
+                         is_eop_d.eq(is_eop_w)]
+            nibble = Mux(run_ahead, nibble_d, nibble_w)
+            is_data = Mux(run_ahead, is_data_d, is_data_w)
+            is_eop = Mux(run_ahead, is_eop_d, is_eop_w)
 
         done = Signal()                        # a good packet waits in the assembly
         out = self.packets
@@ -438,18 +470,68 @@ class Receiver(wiring.Component):
         wait = Signal(range(self.timeout_cycles + 1))
         expired = wait == self.timeout_cycles
         stuck = expired & (ones == 1)
-        silence = expired & (ones == 0) & inside
+        if waits:
+            vanished = Signal()                # a symbol too soon went back (below)
+            silence = expired & (ones == 0) & (inside | vanished)
+        else:
+            silence = expired & (ones == 0) & inside
         eop_ok = Signal()                      # an EOP on the wires may be taken now
-        take = (starting == 0) & ~done & (((ones >= 2) & (~is_eop | eop_ok)) | stuck)
-        # (`wait` also times how long an EOP that would end no good packet has held.)
+        # A symbol too soon (`far_end_waits` only). A far end that waits for each ack
+        # (a SpiNNaker chip) answers an ack transition at the earliest in the cycle
+        # after it, and the answer comes through the pins' synchroniser and filter: 3
+        # cycles after the transition at the earliest, even from a far end that answers
+        # at once. A symbol that appears sooner (`young`) is a glitch, or the next
+        # symbol of a far end that a forged ack put one symbol ahead. It is held
+        # (`early`): if it goes back within EOP_HOLD_CYCLES it was a glitch (no symbol,
+        # no ack); if the wires move on from it, the far end ran ahead and took our last
+        # ack for this symbol's: it is taken as it was (`run_ahead`: its decoding from
+        # the cycle before) without an ack, which puts the far end back in step; if it
+        # holds, it is taken as usual.
+        if waits:
+            early = Signal()
+            early_start = Signal()
+            early_ok = Signal()
+            take = (starting == 0) & ~done & (
+                ((ones >= 2) & (~is_eop | eop_ok) & early_ok) | run_ahead | stuck)
+            restart_wait = early_start | ((ones == 0) & ~inside & ~vanished)
+        else:
+            take = (starting == 0) & ~done & (((ones >= 2) & (~is_eop | eop_ok)) | stuck)
+            restart_wait = (ones == 0) & ~inside
+        # (`wait` also times how long a held symbol has held.)
         suspect = Signal()
         suspected = Signal()
         m.d.sync += suspected.eq(suspect)
-        with m.If(take | silence | done | (starting != 0) | ((ones == 0) & ~inside) |
+        with m.If(take | silence | done | (starting != 0) | restart_wait |
                   (suspect & ~suspected)):
             m.d.sync += wait.eq(0)
         with m.Elif(~expired):
             m.d.sync += wait.eq(wait + 1)
+        hold = min(self.EOP_HOLD_CYCLES, self.timeout_cycles)
+        if waits:
+            ack_d = Signal(reset_less=True)
+            since_ack = Signal(range(4), reset_less=True)
+            made = ack != ack_d
+            m.d.sync += [ack_d.eq(ack),
+                         since_ack.eq(Mux(made, 0, Mux(since_ack == 3, 3, since_ack + 1)))]
+            young = made | (since_ack < 2)
+            changed = wires != held
+            m.d.comb += [
+                early_start.eq((ones >= 2) & (starting == 0) & ~done & ~early & young),
+                run_ahead.eq(early & changed & (ones != 0)),
+                early_ok.eq(~early_start & (~early | (~changed & (wait >= hold - 1)))),
+            ]
+            with m.If(take | (ones < 2) | done | (starting != 0)):
+                m.d.sync += early.eq(0)
+            with m.Elif(early_start):
+                m.d.sync += early.eq(1)
+            # A symbol too soon that went back was a glitch, or a far end one ahead whose
+            # next symbol was the same and cancelled it: that far end now waits for an
+            # ack. If no symbol comes within the timeout, the silence rule answers it
+            # (between packets too), as it does a far end that lost an ack.
+            with m.If(take | silence | (starting != 0)):
+                m.d.sync += vanished.eq(0)
+            with m.Elif(early & (ones == 0)):
+                m.d.sync += vanished.eq(1)
         flag = nibbles[1]
         # The header and the key filter are checked nibble by nibble as they arrive, so
         # only the key bits outside the filter's mask are kept: a key that passes has the
@@ -476,12 +558,11 @@ class Receiver(wiring.Component):
         # before then was no symbol, costs no ack and breaks no packet. A good packet's
         # EOP is taken at once (no cost to throughput).
         m.d.comb += suspect.eq(is_eop & ~complete & (starting == 0) & ~done)
-        hold = min(self.EOP_HOLD_CYCLES, self.timeout_cycles)
         m.d.comb += eop_ok.eq(complete | (suspected & (wait >= hold - 1)))
         framing = ~bad & (long | ~good_length)
         odd = ~bad & ~framing & parity
         with m.If(take):
-            m.d.sync += last.eq(wires)
+            m.d.sync += last.eq(Mux(run_ahead, held, wires) if waits else wires)
             with m.If(is_data):
                 m.d.sync += ack.eq(~ack)
                 with m.If(index == 18):
@@ -527,6 +608,9 @@ class Receiver(wiring.Component):
                     restart()
                 with m.Else():
                     m.d.sync += bad.eq(1)
+        if waits:
+            with m.If(take & run_ahead):
+                m.d.sync += ack.eq(ack)        # the far end took our last ack for it
         # A packet cut by a reset: its tail must not pass for a packet (`cut`: a packet
         # was begun at the last symbol taken; not reset), so it is dropped at its EOP
         # (`tainted`) as a framing error, as it would be without `cut` but for a tail
@@ -549,7 +633,7 @@ class Receiver(wiring.Component):
             m.d.sync += cut.eq(0)
             restart()
             m.d.sync += ack.eq(~ack)
-            _saturating_inc(m, self.framing_errors, 1)
+            _saturating_inc(m, self.framing_errors, inside if waits else 1)
         with m.If(done & taken):
             deliver()
             m.d.sync += [done.eq(0), ack.eq(~ack), owed.eq(0)]
@@ -576,6 +660,8 @@ class AerSpinn(wiring.Component):
         See :class:`Transmitter` and :class:`Receiver`.
     synchronise : bool
         Synchronise the AER handshakes (off for the on-chip hops inside the top).
+    rx_far_end_waits : bool
+        See :class:`Receiver` (``far_end_waits``).
 
     Members
     -------
@@ -599,8 +685,9 @@ class AerSpinn(wiring.Component):
     })
 
     def __init__(self, clk_hz, key_base=0, tx_timeout_s=100e-6, rx_timeout_s=10e-6,
-                 synchronise=True, rx_key_base=0, rx_key_mask=0):
+                 synchronise=True, rx_key_base=0, rx_key_mask=0, rx_far_end_waits=True):
         _timeout_cycles(clk_hz, tx_timeout_s)
+        self.rx_far_end_waits = bool(rx_far_end_waits)
         _timeout_cycles(clk_hz, rx_timeout_s)
         if isinstance(key_base, bool) or not isinstance(key_base, int) or \
                 not 0 <= key_base < 1 << 32:
@@ -626,7 +713,8 @@ class AerSpinn(wiring.Component):
         m.submodules.aer_rx = aer_rx = aer.Receiver(synchronise=self.synchronise)
         m.submodules.link_tx = tx = Transmitter(self.clk_hz, self.tx_timeout_s)
         m.submodules.link_rx = rx = Receiver(self.clk_hz, self.rx_timeout_s,
-                                             self.rx_key_base, self.rx_key_mask)
+                                             self.rx_key_base, self.rx_key_mask,
+                                             self.rx_far_end_waits)
         m.submodules.aer_tx = aer_tx = aer.EventSender(synchronise=self.synchronise)
         wiring.connect(m, wiring.flipped(self.aer_in), aer_rx.aer)
         wiring.connect(m, aer_tx.aer, wiring.flipped(self.aer_out))

@@ -55,6 +55,11 @@ class Config:
         ``make test`` on virtual boards, and by the script on the real one).
     tx_timeout_s : how long SpiNNaker may take to ack before ``status.timeout``.
     rx_timeout_s : how long a lone changed wire waits for its partner.
+    rx_far_end_waits : the far end sends each symbol only once the last one's ack has
+        reached it, as a SpiNNaker chip does (default). The receiver then holds a
+        symbol that comes sooner than any such far end could answer (a glitch, or a far
+        end a fault put one ack ahead; docs/spec.md §5.5). False for a sender that runs
+        ahead of the acks by design (spI/O's predictive sender): 22-34 LUTs fewer.
     gait_spacing_s : the least time between two gait packets (default 125 ms, 1.25
         network ticks at the board's time_scale_factor, ``keys.TICK_S``): on SpiNNaker
         every packet is one spike, and two gait spikes in one tick add their weights,
@@ -82,6 +87,7 @@ class Config:
     rx_key_mask: int = keys.fpga_config()["rx_key_mask"]
     tx_timeout_s: float = 100e-6
     rx_timeout_s: float = 10e-6
+    rx_far_end_waits: bool = True
     gait_spacing_s: float = 1.25 * keys.TICK_S
     gait_refresh_s: float | None = 5 * keys.TICK_S
     frame_hz: float = 50.0
@@ -162,7 +168,8 @@ class NeuroPod(wiring.Component):
         self.aer_spinn = AerSpinn(config.clk_hz, config.key_base, config.tx_timeout_s,
                                   config.rx_timeout_s, synchronise=False,
                                   rx_key_base=config.rx_key_base,
-                                  rx_key_mask=config.rx_key_mask)
+                                  rx_key_mask=config.rx_key_mask,
+                                  rx_far_end_waits=config.rx_far_end_waits)
         self.aer_in = aer.Receiver(synchronise=False)
         self.decoder = PatternDecoder(error_bits=8)
         self.pwm_block = PWMBlock(config.clk_hz, config.frame_hz, config.calibration)

@@ -61,7 +61,9 @@ blocks' insides).
   parity over the whole packet, the payload flag, bits 7:2 zero; key), then EOP; an early
   EOP only as a recovery (timeout, or after a filler; then the packet again from its
   first nibble) or after a reset (then the packet is forgotten).
-* Receiver, against a far end that keeps the protocol (it sends any symbol of the code in
+* Receiver (with its symbol-too-soon rules, the default; the first check below also
+  without them, ``far_end_waits=False``), against a far end that keeps the protocol
+  (it sends any symbol of the code in
   any order -- early and missing EOPs, bad parity and headers -- once the ack of the last
   one has come; inside a packet at most 1 cycle after it saw that ack, as a router sends
   back to back; its first symbol at least 3 cycles after a reset), consumer ready, 30
@@ -509,8 +511,8 @@ class RxProps(Elaboratable):
     always ready unless ``backpressure``."""
 
     def __init__(self, timeout=4, keep=True, backpressure=False, integrity=False,
-                 key_base=0, key_mask=0, polite=0, prompt=False):
-        self.polite, self.prompt = polite, prompt
+                 key_base=0, key_mask=0, polite=0, prompt=False, far_end_waits=True):
+        self.polite, self.prompt, self.far_end_waits = polite, prompt, far_end_waits
         # A symbol's ack: 8 cycles at most, and an EOP that ends no good packet (an early
         # or a repeated one) waits EOP_HOLD_CYCLES more (a glitch filter for EOPs).
         self.latency = 8 + LinkReceiver.EOP_HOLD_CYCLES
@@ -525,7 +527,7 @@ class RxProps(Elaboratable):
     def elaborate(self, platform):
         m = Module()
         m.submodules.dut = dut = LinkReceiver(1e6, self.timeout * 1e-6, self.key_base,
-                                              self.key_mask)
+                                              self.key_mask, self.far_end_waits)
         assert dut.timeout_cycles == self.timeout
         rst = ResetSignal()
         ack = dut.link.ack
@@ -786,9 +788,13 @@ def test_link_tx_never_times_out_with_a_far_end_that_keeps_the_protocol():
 RX_KEEP = dict(timeout=8, polite=3, prompt=True)
 
 
-def test_link_rx_acks_each_symbol_once():
-    p = RxProps(keep=True, **RX_KEEP)
-    passed, log = prove(p, _ports(p, RX_PORTS), "link_rx_keep", depth=30, mode="bmc")
+@pytest.mark.parametrize("waits", [True, False])
+def test_link_rx_acks_each_symbol_once(waits):
+    """Both receivers: with the symbol-too-soon rules (``far_end_waits``, the default)
+    and without (for a sender that runs ahead of the acks)."""
+    p = RxProps(keep=True, **dict(RX_KEEP, far_end_waits=waits))
+    passed, log = prove(p, _ports(p, RX_PORTS), f"link_rx_keep_{waits:d}", depth=30,
+                        mode="bmc")
     assert passed, log
 
 

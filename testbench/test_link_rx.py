@@ -11,6 +11,7 @@ import random
 import cocotb
 import pytest
 from cocotb.triggers import FallingEdge, ReadOnly, SimTimeoutError, Timer, with_timeout
+from cocotb.utils import get_sim_time
 from npod.flow.verilator import Simulation, config
 from npod.hdl.spinnlink import PacketLayout, Receiver
 from npod.hdl.top import Config
@@ -386,6 +387,113 @@ async def defect3_glitches_of_clocks_cost_at_most_their_packet(dut):
     assert lost <= 60, lost
 
 
+async def count_acks(dut, log):
+    """Append the time of every ack transition at the receiver's pin to ``log``."""
+    while True:
+        await dut.link__ack.value_change
+        log.append(get_sim_time("ps"))
+
+
+@cocotb.test()
+async def a_glitch_just_after_a_symbol_costs_nothing(dut):
+    """A far end that waits for each ack (a SpiNNaker chip) cannot answer an ack sooner
+    than the pins' synchroniser and filter let it: a code that appears before then is
+    a glitch (Receiver ``far_end_waits``). A 2-wire pulse of 2-5 clocks that forms a
+    nibble or an EOP just after a symbol arrived, and is over before the far end's next
+    symbol, is held and dropped: no ack, no packet lost. (A next symbol that comes
+    within 2 clocks of the pulse's end meets it in the per-wire filter, like any two
+    changes of one wire less than 2 clocks apart.) Before, it was taken as a symbol: an ack SpiNNaker never
+    asked for, and the packet lost; after a packet's last nibble a pulse on the EOP
+    wires ended the packet, and SpiNNaker's own EOP, cancelling the pulse's return,
+    was never acked (the campaign's rx_eop_glitch stalls)."""
+    period = config()["period_ps"]
+    rng = random.Random(config()["seed"] + 30)
+    drv, sink = await start(dut, ack_timeout_ps=30_000_000)
+    acks = []
+    watcher = cocotb.start_soon(count_acks(dut, acks))
+    sent, symbols = [], 0
+    for width in range(2, 6):
+        for shape in ("nibble", "eop"):
+            p = random_packet(rng, payload_share=0)
+            nibbles = p.nibbles()
+            at = len(nibbles) - 1 if shape == "eop" else rng.randrange(len(nibbles))
+            wires = EOP_WIRES if shape == "eop" else SYMBOL_WIRES[rng.randrange(16)]
+            for i, n in enumerate(nibbles):
+                if i != at:
+                    await drv.send_symbol(SYMBOL_WIRES[n])
+                    continue
+                before = int(dut.link__ack.value)
+                await drv.send_symbol(SYMBOL_WIRES[n], expect_ack=False)
+                await Timer(2 * period, "ps")           # the symbol is through the filter
+                await drv.glitch(wires, width * period)
+                await drv._await_ack(before)            # (it came during the pulse)
+                await Timer(3 * period, "ps")           # the pulse is over, filter and all
+            await drv.send_symbol(EOP_WIRES)
+            sent.append(p)
+            symbols += len(nibbles) + 1
+            await Timer(20 * period, "ps")
+    watcher.cancel()
+    assert len(acks) == symbols, f"{len(acks)} acks for {symbols} symbols"
+    assert sink.got == sent
+    assert await counters(dut) == (0, 0, 0)
+
+
+@cocotb.test()
+async def a_far_end_one_ack_ahead_falls_back_in_step(dut):
+    """A forged ack (a glitch on the ack wire, a bounce) makes a far end that waits for
+    each ack send its next symbol early: it then takes the ack of the symbol before for
+    this one's and runs one symbol ahead, and every later pair of equal nibbles cancels
+    on the wires.
+    The Receiver holds a symbol that came too soon; when the far end moves on from it, it
+    is taken without an ack, which puts the far end back in step: the link never stalls
+    and the packets after the next are delivered (the packet hit is lost, and the next
+    too where the early symbol and the far end's next meet in the filter across an
+    EOP); where the two are equal and cancel, the silence rule answers the far end
+    after the receive timeout. A guard more than a defect test: a far end one ahead in
+    a steady stream pipelines two symbols and the Receiver before this rule also came
+    through these 34 cases without a stall, losing 9 packets against 5 (the
+    campaign's stalls come from the cases where the two symbols meet)."""
+    period = config()["period_ps"]
+    rng = random.Random(config()["seed"] + 31)
+    drv, sink = await start(dut, ack_timeout_ps=30_000_000)
+    lost = worst = tried = 0
+    for gap in (1, 2, 3):                # the forged ack comes before ours
+        for k in range(0, 11, 2):
+            hit = random_packet(rng, payload_share=0)
+            after = [random_packet(rng, payload_share=0) for _ in range(3)]
+            symbols = [SYMBOL_WIRES[n] for n in hit.nibbles()] + [EOP_WIRES]
+            # Symbols a clock apart that are equal cancel in the filter before any
+            # receiver sees them (not tried): the one hit and the early one (gap 1), or
+            # the early one and the far end's answer to our ack (gap 3).
+            following = symbols + [SYMBOL_WIRES[n] for n in after[0].nibbles()[:2]]
+            if (gap == 1 and following[k] == following[k + 1]) or \
+                    (gap == 3 and following[k + 1] == following[k + 2]):
+                continue
+            try:
+                for i, mask in enumerate(symbols):
+                    if i == k:
+                        # A forged ack: the far end goes on without waiting ...
+                        await drv.send_symbol(mask, expect_ack=False)
+                        await Timer(gap * period, "ps")
+                    else:
+                        await drv.send_symbol(mask)         # ... and waits again
+                for p in after:
+                    await drv.send_now(p)
+            except SimTimeoutError:
+                assert False, f"stalled (forged ack at symbol {k}, next after {gap} clocks)"
+            await Timer(40 * period, "ps")
+            got = sink.got
+            missing = [p for p in [hit] + after if p not in got]
+            # Back in step: the last two delivered, in order, nothing invented.
+            assert got[-2:] == after[1:] and got == [p for p in [hit] + after if p in got], \
+                (k, gap, got, [hit] + after)
+            lost += len(missing)
+            worst = max(worst, len(missing))
+            tried += 1
+    dut._log.info(f"one ack ahead, {tried} forged acks: {lost} packets lost, at most "
+                  f"{worst} by one")
+
+
 async def consume(dut, rng, share, got):
     """A consumer that is ready in ``share`` of the cycles (drawn each cycle): records the
     packets it takes."""
@@ -397,10 +505,16 @@ async def consume(dut, rng, share, got):
             got.append(Packet.from_stream(dut.packets__payload.value))
 
 
-@cocotb.test()
+def _runs_ahead():
+    return "NPOD_TB_CONFIG" in os.environ and not config().get("far_end_waits", True)
+
+
+@cocotb.test(skip="NPOD_TB_CONFIG" in os.environ and not _runs_ahead())
 async def second_buffer_takes_a_predictive_sender(dut):
     """spI/O's open-loop sender (a window of 4 symbols, one every 2 of its cycles) at equal
-    clocks and slower, with wire skew, against a consumer that back-pressures."""
+    clocks and slower, with wire skew, against a consumer that back-pressures. Such a
+    sender runs ahead of the acks by design: the Receiver built for it
+    (``far_end_waits=False``) has no rule for symbols that come too soon."""
     from npod.testbench.bfm.spinnlink import PredictiveSource
     rng = random.Random(config()["seed"] + 4)
     period = config()["period_ps"]
@@ -484,6 +598,12 @@ def test_link_rx(clk_hz):
     name = "link_rx" if clk_hz == ROBOT_HZ else f"link_rx_{clk_hz / 1e6:g}mhz"
     Simulation(Receiver(clk_hz), name, clk_hz=clk_hz, params={"seed": 31}).run(
         "npod.testbench.test_link_rx")
+
+
+def test_link_rx_predictive_sender():
+    Simulation(Receiver(ROBOT_HZ, far_end_waits=False), "link_rx_predictive", clk_hz=ROBOT_HZ,
+               params={"seed": 31, "far_end_waits": False}).run(
+        "npod.testbench.test_link_rx", "second_buffer_takes_a_predictive_sender")
 
 
 def test_link_rx_key_filter():
