@@ -360,7 +360,9 @@ class Receiver(wiring.Component):
 
     def __init__(self, clk_hz, timeout_s=10e-6, key_base=0, key_mask=0,
                  far_end_waits=True):
-        self.far_end_waits = bool(far_end_waits)
+        if not isinstance(far_end_waits, bool):
+            raise TypeError(f"far_end_waits must be True or False, not {far_end_waits!r}")
+        self.far_end_waits = far_end_waits
         self.timeout_cycles = _timeout_cycles(clk_hz, timeout_s)
         self.key_base, self.key_mask = _key_filter(key_base, key_mask)
         super().__init__({
@@ -687,8 +689,11 @@ class AerSpinn(wiring.Component):
     def __init__(self, clk_hz, key_base=0, tx_timeout_s=100e-6, rx_timeout_s=10e-6,
                  synchronise=True, rx_key_base=0, rx_key_mask=0, rx_far_end_waits=True):
         _timeout_cycles(clk_hz, tx_timeout_s)
-        self.rx_far_end_waits = bool(rx_far_end_waits)
         _timeout_cycles(clk_hz, rx_timeout_s)
+        if not isinstance(rx_far_end_waits, bool):
+            raise TypeError(f"rx_far_end_waits must be True or False, not "
+                            f"{rx_far_end_waits!r}")
+        self.rx_far_end_waits = rx_far_end_waits
         if isinstance(key_base, bool) or not isinstance(key_base, int) or \
                 not 0 <= key_base < 1 << 32:
             raise ValueError(f"key base must be a 32-bit unsigned integer, not {key_base!r}")

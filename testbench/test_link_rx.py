@@ -600,6 +600,12 @@ def test_link_rx(clk_hz):
         "npod.testbench.test_link_rx")
 
 
+def test_far_end_waits_must_be_a_bool():
+    for bad in ("no", 0, None):
+        with pytest.raises(TypeError, match="far_end_waits must be True or False"):
+            Receiver(ROBOT_HZ, far_end_waits=bad)
+
+
 def test_link_rx_predictive_sender():
     Simulation(Receiver(ROBOT_HZ, far_end_waits=False), "link_rx_predictive", clk_hz=ROBOT_HZ,
                params={"seed": 31, "far_end_waits": False}).run(
