@@ -1,3 +1,4 @@
+# amaranth: UnusedElaboratable=no
 """2-of-7 link receiver against the SpiNNaker-side driver: round trips, every error.
 
 Configurations: the robot's 48 MHz clock and 100 MHz (the lone-wire timeout is a time:
