@@ -134,14 +134,7 @@ async def eop_glitches_shorter_than_the_hold_cost_nothing(dut):
     period = config()["period_ps"]
     drv, sink = await start(dut)
     acks = []
-
-    async def count_acks():
-        while True:
-            await dut.link__ack.value_change
-            acks.append(width)
-
-    width = 0
-    counter = cocotb.start_soon(count_acks())
+    counter = cocotb.start_soon(count_acks(dut, acks))
     sent = []
     for width in range(1, 6):
         acks.clear()
