@@ -445,7 +445,7 @@ async def a_far_end_one_ack_ahead_falls_back_in_step(dut):
     EOP); where the two are equal and cancel, the silence rule answers the far end
     after the receive timeout. A guard more than a defect test: a far end one ahead in
     a steady stream pipelines two symbols and the Receiver before this rule also came
-    through these 34 cases without a stall, losing 9 packets against 5 (the
+    through these 14 forged acks without a stall, losing 9 packets against 5 (the
     campaign's stalls come from the cases where the two symbols meet)."""
     period = config()["period_ps"]
     rng = random.Random(config()["seed"] + 31)
