@@ -111,12 +111,17 @@ class Prescaler(wiring.Component):
         if self.period == 1:
             m.d.comb += self.strobe.eq(1)
             return m
-        count = Signal(range(self.period))        # cycles to the next strobe
-        m.d.comb += self.strobe.eq(count == 0)
-        with m.If(self.strobe):
-            m.d.sync += count.eq(self.period - 1)
-        with m.Else():
-            m.d.sync += count.eq(count - 1)
+        # A StrobeCounter of `period` cycles, restarted by its own end: its carry chain
+        # finds the end and the restart is the flip-flops' synchronous set/reset, so the
+        # time base costs little logic beyond its flip-flops (a down-counter reloaded
+        # through a multiplexer cost 20 LUTs at the board's 30,000 cycles). The cycle
+        # after a reset strobes (`first`) and restarts the count with it, so that the
+        # strobes fall at 0, period, 2 period, ...
+        m.submodules.count = count = StrobeCounter(self.period, hold=False)
+        first = Signal(init=1)
+        m.d.sync += first.eq(0)
+        m.d.comb += [count.strobe.eq(1), count.restart.eq(first | count.last),
+                     self.strobe.eq(first | count.last)]
         return m
 
 
