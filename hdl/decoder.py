@@ -35,6 +35,8 @@ class PatternDecoder(wiring.Component):
         Bit a pulses for one cycle when address a arrives.
     errors : Out(error_bits)
         Events dropped because their address is 24 or more (saturating).
+    error : Out(1)
+        High in the cycle of each such event (for a flag that needs no counter).
     """
 
     def __init__(self, error_bits=8):
@@ -44,6 +46,7 @@ class PatternDecoder(wiring.Component):
             "events": In(stream.Signature(16)),
             "enables": Out(N_ACTIONS),
             "errors": Out(error_bits),
+            "error": Out(1),
         })
 
     def elaborate(self, platform):
@@ -56,6 +59,7 @@ class PatternDecoder(wiring.Component):
         # a shifter would cost half as much again.
         hit = fire & known
         m.d.comb += self.enables.eq(Cat(hit & (addr[:5] == a) for a in range(N_ACTIONS)))
-        with m.If(fire & ~known & (self.errors != (1 << len(self.errors)) - 1)):
+        m.d.comb += self.error.eq(fire & ~known)
+        with m.If(self.error & (self.errors != (1 << len(self.errors)) - 1)):
             m.d.sync += self.errors.eq(self.errors + 1)
         return m

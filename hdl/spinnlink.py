@@ -67,9 +67,16 @@ def _key_filter(key_base, key_mask):
     return key_base, key_mask
 
 
-def _saturating_inc(m, counter, when):
+def _saturating_inc(m, counter, when, counted=None):
+    """Count ``when`` in ``counter``, holding at its maximum. With ``counted`` (a list), a
+    signal high in the cycles where this call counts (saturated or not) is appended to
+    it: the calls' conditions, for a flag that needs no counter."""
     with m.If(when & (counter != (1 << len(counter)) - 1)):
         m.d.sync += counter.eq(counter + 1)
+    if counted is not None:
+        pulse = Signal(name=f"{counter.name}_counts")
+        m.d.comb += pulse.eq(when)
+        counted.append(pulse)
 
 
 class Transmitter(wiring.Component):
@@ -353,6 +360,9 @@ class Receiver(wiring.Component):
     packets : Out(stream.Signature(PacketLayout))
     parity_errors, framing_errors, symbol_errors, header_errors, key_drops : Out(8)
         Saturating counts of dropped packets and bad symbols.
+    error : Out(1)
+        High in each cycle in which one of those counts counts (saturated or not): for a
+        flag that needs no counter (the top's status LED).
     """
 
     #: How long an EOP that ends no good packet must hold before it is taken (cycles).
@@ -373,10 +383,12 @@ class Receiver(wiring.Component):
             "symbol_errors": Out(8),
             "header_errors": Out(8),
             "key_drops": Out(8),
+            "error": Out(1),
         })
 
     def elaborate(self, platform):
         m = Module()
+        counted = []                           # when each counter counts (`error`)
         synced = Signal(7)
         m.submodules.data_sync = cdc.FFSynchronizer(self.link.data, synced)
         prev = Signal(7, reset_less=True)
@@ -587,7 +599,7 @@ class Receiver(wiring.Component):
                 restart()
                 with m.If(tainted):
                     m.d.sync += ack.eq(~ack)         # dropped: a framing error
-                    _saturating_inc(m, self.framing_errors, 1)
+                    _saturating_inc(m, self.framing_errors, 1, counted)
                 with m.Elif(odd & header_ok & key_ok):
                     with m.If(~out.valid | taken):
                         deliver()
@@ -596,13 +608,13 @@ class Receiver(wiring.Component):
                         m.d.sync += [done.eq(1), owed.eq(1)]  # ack when the output is free
                 with m.Else():
                     m.d.sync += ack.eq(~ack)
-                    _saturating_inc(m, self.framing_errors, framing)
-                    _saturating_inc(m, self.parity_errors, ~bad & ~framing & ~parity)
-                    _saturating_inc(m, self.header_errors, odd & ~header_ok)
-                    _saturating_inc(m, self.key_drops, odd & header_ok & ~key_ok)
+                    _saturating_inc(m, self.framing_errors, framing, counted)
+                    _saturating_inc(m, self.parity_errors, ~bad & ~framing & ~parity, counted)
+                    _saturating_inc(m, self.header_errors, odd & ~header_ok, counted)
+                    _saturating_inc(m, self.key_drops, odd & header_ok & ~key_ok, counted)
             with m.Else():
                 m.d.sync += ack.eq(~ack)
-                _saturating_inc(m, self.symbol_errors, 1)
+                _saturating_inc(m, self.symbol_errors, 1, counted)
                 with m.If(complete):
                     # The packet had all its nibbles, so a sender that keeps the protocol
                     # sent its EOP: this was that EOP, hit by a fault. The packet is
@@ -635,10 +647,11 @@ class Receiver(wiring.Component):
             m.d.sync += cut.eq(0)
             restart()
             m.d.sync += ack.eq(~ack)
-            _saturating_inc(m, self.framing_errors, inside if waits else 1)
+            _saturating_inc(m, self.framing_errors, inside if waits else 1, counted)
         with m.If(done & taken):
             deliver()
             m.d.sync += [done.eq(0), ack.eq(~ack), owed.eq(0)]
+        m.d.comb += self.error.eq(Cat(counted).any())
         return m
 
 
@@ -678,12 +691,13 @@ class AerSpinn(wiring.Component):
     errors : Out(StructLayout)
         The link's error counters and the overdue-ack flag: ``header`` counts packets
         dropped for a type other than multicast or emergency routing, ``filtered`` those
-        whose key is outside the filter.
+        whose key is outside the filter; ``error`` is high in each cycle in which one of
+        the receive counters counts (:class:`Receiver`'s ``error``).
     """
 
     ErrorLayout = data.StructLayout({
         "timeout": 1, "timeouts": 8, "parity": 8, "framing": 8, "symbol": 8,
-        "header": 8, "filtered": 8,
+        "header": 8, "filtered": 8, "error": 1,
     })
 
     def __init__(self, clk_hz, key_base=0, tx_timeout_s=100e-6, rx_timeout_s=10e-6,
@@ -744,5 +758,6 @@ class AerSpinn(wiring.Component):
             self.errors.symbol.eq(rx.symbol_errors),
             self.errors.header.eq(rx.header_errors),
             self.errors.filtered.eq(rx.key_drops),
+            self.errors.error.eq(rx.error),
         ]
         return m

@@ -220,13 +220,21 @@ class NeuroPod(wiring.Component):
         m.d.comb += [self.pwm[i].eq(pwm.pwm[i]) for i in range(N_SERVOS)]
 
         e = link.errors
+        # The status LEDs are sticky flags, set where a counter counts: they show what
+        # the counters' "not zero" would, cycle for cycle, without needing the counters.
+        # The board gives `status` no pins, so the synthesis of the board's design drops
+        # the counters (README, "Status"); a design that shows `status` keeps them.
+        link_seen = Signal()                    # an error counted, an ack overdue
+        decoder_seen = Signal()                 # an event dropped
+        with m.If(e.timeout | e.error):
+            m.d.sync += link_seen.eq(1)
+        with m.If(dec.error):
+            m.d.sync += decoder_seen.eq(1)
         m.d.comb += [
             self.status.gait.eq(sel.gait),
             self.status.link.eq(e),
             self.status.decoder_errors.eq(dec.errors),
-            self.status_leds[0].eq(e.timeout | (e.timeouts != 0) | (e.parity != 0) |
-                                   (e.framing != 0) | (e.symbol != 0) |
-                                   (e.header != 0) | (e.filtered != 0)),
-            self.status_leds[1].eq(dec.errors != 0),
+            self.status_leds[0].eq(e.timeout | link_seen),
+            self.status_leds[1].eq(decoder_seen),
         ]
         return m

@@ -13,7 +13,7 @@ import re
 import cocotb
 import pytest
 from amaranth.lib import data
-from cocotb.triggers import ReadOnly, Timer
+from cocotb.triggers import First, ReadOnly, Timer
 from cocotb.utils import get_sim_time
 from npod.flow.report import record_latency
 from npod.flow.verilator import Simulation
@@ -194,6 +194,62 @@ async def delay_button_to_servo_command(dut):
 
 
 # -- issue 10: one test per defect (each failed on the code before the fix) -------------
+
+
+def counters_say(dut):
+    """What the status LEDs must show, from the counters of ``status`` (the oracle): the
+    link's overdue ack or any link counter not zero; any decoder error."""
+    s = status(dut)
+    link = s.link
+    counted = any(int(getattr(link, f)) for f in
+                  ("timeouts", "parity", "framing", "symbol", "header", "filtered"))
+    return (int(link.timeout) or counted) | (int(s.decoder_errors) != 0) << 1
+
+
+async def watch_leds(dut, seen):
+    """At every change of ``status`` or the LEDs, check the LEDs against the counters;
+    collect the LED values seen in ``seen``."""
+    while True:
+        await First(dut.status.value_change, dut.status_leds.value_change)
+        await ReadOnly()
+        leds = int(dut.status_leds.value)
+        assert leds == counters_say(dut), (now(dut), leds, status(dut))
+        seen.add(leds)
+
+
+@cocotb.test()
+async def the_status_leds_show_what_the_counters_show(dut):
+    """The LEDs are sticky flags of their own (so that the board's design, which shows
+    no counter, needs none); they must light exactly when a counter leaves zero, each
+    path alone: an unknown address, a bad packet, an overdue ack."""
+    mon, drv = ends(dut)
+    seen = set()
+    watcher = cocotb.start_soon(watch_leds(dut, seen))
+    await reset_and_ready(dut, drv)
+    await drv.send_now(Packet(CONFIG.rx_key_base | 24))
+    await Timer(2, "us")
+    await ReadOnly()
+    assert int(dut.status_leds.value) == 0b10
+    await reset_and_ready(dut, drv)
+    await ReadOnly()
+    assert int(dut.status_leds.value) == 0
+    await Timer(1, "ns")
+    await drv.send_now(Packet(3, header=Packet(3).header_byte() ^ 1))
+    await Timer(2, "us")
+    await ReadOnly()
+    assert int(dut.status_leds.value) == 0b01
+    await reset_and_ready(dut, drv)
+    await ReadOnly()
+    assert int(dut.status_leds.value) == 0
+    await Timer(1, "ns")
+    mon.drop_next_ack()
+    await press(dut, "up")
+    await ReadOnly()
+    link = status(dut).link
+    assert int(link.timeouts) >= 1, "no ack was overdue (no test)"
+    assert (int(link.parity), int(link.framing), int(link.symbol)) == (0, 0, 0), link
+    assert int(dut.status_leds.value) == 0b01
+    assert {0b01, 0b10} <= seen, seen
 
 
 async def commands_after(dut, drv, packets):
