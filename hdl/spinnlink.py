@@ -281,10 +281,14 @@ class Receiver(wiring.Component):
     an illegal symbol. A wire that changed alone for longer than ``timeout_s`` is taken
     as the current state (an illegal symbol). Every symbol is acked with one transition.
     A packet begun and followed by no symbol for ``timeout_s`` (a sender sends a
-    packet's symbols back to back: its EOP was lost in a fault, or it waits for an ack
-    that a fault lost) is dropped as a framing error and answered with one ack
-    transition, which a sender waiting for a lost ack takes and one that is not waiting
-    absorbs.
+    packet's symbols back to back: it waits for an ack that a fault lost or made late,
+    or its EOP was lost in a fault) is answered with one ack transition, which a sender
+    waiting for a lost ack takes and one that is not waiting absorbs. The packet is
+    kept if the far end's next symbol comes within ``RESUME_CYCLES`` (16) of that
+    transition, as a far end that was waiting sends it: a lost ack costs nothing. It is
+    dropped as a framing error if no symbol comes by then, and at once if it has all
+    its nibbles, is bad already, or began after a packet was dropped: then its EOP may
+    have been the symbol lost, and the next symbol begins the next packet.
 
     Reset (Ref: docs/spec.md §5.3, §5.5). Leaving reset, the receiver makes one "ready"
     transition on its ack wire at the third edge, and takes the wires as they are as the
@@ -367,6 +371,9 @@ class Receiver(wiring.Component):
 
     #: How long an EOP that ends no good packet must hold before it is taken (cycles).
     EOP_HOLD_CYCLES = 8
+    #: How soon after the silence rule's ack the far end's next symbol must come for the
+    #: packet begun to go on (cycles; see above).
+    RESUME_CYCLES = 16
 
     def __init__(self, clk_hz, timeout_s=10e-6, key_base=0, key_mask=0,
                  far_end_waits=True):
@@ -554,9 +561,11 @@ class Receiver(wiring.Component):
         key_ok = Signal(init=1)                # the key's nibbles so far pass the filter
         key = (nibbles[8:40] & (~self.key_mask & 0xffffffff)) | self.key_base
 
+        clean = Signal(init=1)                 # the packet began after a good packet's EOP
+
         def restart():
             m.d.sync += [index.eq(0), parity.eq(0), bad.eq(0), long.eq(0), tainted.eq(0),
-                         header_ok.eq(1), key_ok.eq(1)]
+                         header_ok.eq(1), key_ok.eq(1), clean.eq(0)]
 
         def deliver():
             m.d.sync += [out.valid.eq(1), out.payload.key.eq(key),
@@ -601,6 +610,7 @@ class Receiver(wiring.Component):
                     m.d.sync += ack.eq(~ack)         # dropped: a framing error
                     _saturating_inc(m, self.framing_errors, 1, counted)
                 with m.Elif(odd & header_ok & key_ok):
+                    m.d.sync += clean.eq(1)
                     with m.If(~out.valid | taken):
                         deliver()
                         m.d.sync += ack.eq(~ack)
@@ -643,11 +653,33 @@ class Receiver(wiring.Component):
                          cut.eq(1)]
         with m.If((starting == 1) & cut & (index == 0) & ~(absorbed & is_eop)):
             m.d.sync += tainted.eq(1)
+        # The silence rule inside a packet that has not all its nibbles: the far end waits
+        # for an ack a fault lost (or made late), or its EOP was lost (a sender that
+        # keeps the protocol sends no early EOP, so then a fault also hid nibbles). The
+        # ack is made and the packet kept (`resume`): a far end that waited answers the
+        # ack at once, and its next symbol, within RESUME_CYCLES, goes on with the packet
+        # (a lost ack then costs nothing); if none comes by then, the packet is dropped
+        # and the next symbol starts a new one. A packet with all its nibbles, a bad one,
+        # or one begun after a packet was dropped (`clean`: a fault may have cut the
+        # packets' bounds) is dropped at once, as before: its EOP may have been sent and
+        # lost, and the far end's next symbol may begin the next packet.
+        resume = Signal()
+        resumable = inside & ~bad & ~long & ~complete & clean
+        window = min(self.RESUME_CYCLES, self.timeout_cycles)
         with m.If(silence & ~take):
-            m.d.sync += cut.eq(0)
-            restart()
             m.d.sync += ack.eq(~ack)
-            _saturating_inc(m, self.framing_errors, inside if waits else 1, counted)
+            with m.If(resumable):
+                m.d.sync += resume.eq(1)
+            with m.Else():
+                m.d.sync += cut.eq(0)
+                restart()
+                _saturating_inc(m, self.framing_errors, inside if waits else 1, counted)
+        with m.If(take | (starting != 0)):
+            m.d.sync += resume.eq(0)
+        with m.Elif(resume & (wait == window - 1)):
+            m.d.sync += [resume.eq(0), cut.eq(0)]
+            restart()
+            _saturating_inc(m, self.framing_errors, 1, counted)
         with m.If(done & taken):
             deliver()
             m.d.sync += [done.eq(0), ack.eq(~ack), owed.eq(0)]

@@ -488,6 +488,37 @@ async def a_far_end_one_ack_ahead_falls_back_in_step(dut):
                   f"{worst} by one")
 
 
+@cocotb.test()
+async def a_lost_ack_inside_a_packet_costs_nothing(dut):
+    """An ack of ours lost on the cable leaves the far end waiting inside a packet. The
+    silence rule answers it after the receive timeout, and the far end goes on at once:
+    the packet is kept and delivered whole (before this rule it was dropped, one packet
+    per lost ack: the fault campaign's rx_ack_drop; an ack later than the timeout cost
+    that packet and, the late ack putting the far end one ahead, often the next). A lost
+    ack of the last nibble still costs its packet (its EOP may have been the symbol
+    lost)."""
+    rng = random.Random(config()["seed"] + 41)
+    drv, sink = await start(dut, ack_timeout_ps=30_000_000)
+    waits = []
+    for k in range(10):
+        hit, after = (random_packet(rng, payload_share=0) for _ in range(2))
+        for i, n in enumerate(hit.nibbles()):
+            await drv.send_symbol(SYMBOL_WIRES[n])
+            if i == k:
+                t0 = get_sim_time("ps")
+                await drv.wait_ack()            # ours was lost: the silence rule's
+                waits.append((get_sim_time("ps") - t0) / 1e6)
+        await drv.send_symbol(EOP_WIRES)
+        await drv.send_now(after)
+        await Timer(2, "us")
+        got = sink.got
+        assert got == ([hit, after] if k < 9 else [after]), (k, got, hit, after)
+    assert all(9.9 < w < 10.5 for w in waits), waits
+    errors = await counters(dut)
+    # The last nibble's packet, dropped by the silence rule, and its EOP after it.
+    assert errors == (0, 2, 0), errors
+
+
 async def consume(dut, rng, share, got):
     """A consumer that is ready in ``share`` of the cycles (drawn each cycle): records the
     packets it takes."""

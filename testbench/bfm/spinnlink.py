@@ -228,6 +228,11 @@ class LinkSource(Model):
         if gap:
             await Timer(gap, "ps")
 
+    async def wait_ack(self):
+        """Wait for the next ack transition (up to ``ack_timeout_ps``): a far end that
+        missed the last one (lost on the cable) and waits on."""
+        await self._await_ack(int(self.bus.ack.value))
+
     async def wait_ready(self, timeout_ps=1_000_000):
         """Wait up to ``timeout_ps`` for the receiver's ready transition (after its reset;
         docs/spec.md §5.3); return whether it came (a receiver may make none)."""
