@@ -59,8 +59,9 @@ class Config:
         reached it, as a SpiNNaker chip does (default). The receiver then holds a
         symbol that comes sooner than any such far end could answer (a glitch, or a far
         end a fault put one ack ahead; docs/spec.md §5.5). False for a sender that runs
-        ahead of the acks by design (spI/O's predictive sender): the previous circuit, 34
-        LUTs and 11 FFs fewer in the whole top (Yosys: 424 / 339 against 390 / 328).
+        ahead of the acks by design (spI/O's predictive sender): the receiver without
+        these rules, 20 LUTs and 11 FFs fewer in the whole top (Yosys: 377 / 288
+        against 357 / 277).
     gait_spacing_s : the least time between two gait packets (default 125 ms, 1.25
         network ticks at the board's time_scale_factor, ``keys.TICK_S``): on SpiNNaker
         every packet is one spike, and two gait spikes in one tick add their weights,
