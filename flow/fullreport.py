@@ -434,12 +434,16 @@ def draw_chart(latency, resources, png):
             vs = [max(v, 0.5) for v in values if v is not None]   # 0 drawn as a sliver
             ax.bar(xs, vs, width, label=label, color=colour)
             for xi, v in zip(xs, [v for v in values if v is not None]):
-                ax.annotate(f"{v:g}", (xi, max(v, 0.5)), ha="center", va="bottom", fontsize=7)
+                # On a white ground above the goal marks, which can cross a label.
+                ax.annotate(f"{v:g}", (xi, max(v, 0.5)), xytext=(0, 1.5),
+                            textcoords="offset points", ha="center", va="bottom", fontsize=7,
+                            zorder=4, bbox={"boxstyle": "square,pad=0.1", "fc": "white",
+                                            "ec": "none", "alpha": 0.85})
         bars(ours, -width / 2, "this design (Yosys, xc7)", "#1f77b4")
         bars(paper, width / 2, "paper (Vivado)", "#bbbbbb")
         for i, g in zip(x, goals):
             if g is not None:
-                ax.hlines(g, i - width, i + width, colors="k", lw=2,
+                ax.hlines(g, i - width, i + width, colors="k", lw=2, zorder=3,
                           label="project goal" if i == 0 else None)
         ax.set_yscale("log")
         ax.set_title(title, fontsize=10)
