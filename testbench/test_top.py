@@ -224,24 +224,25 @@ async def the_status_leds_show_what_the_counters_show(dut):
     path alone: an unknown address, a bad packet, an overdue ack."""
     mon, drv = ends(dut)
     seen = set()
-    watcher = cocotb.start_soon(watch_leds(dut, seen))
+    cocotb.start_soon(watch_leds(dut, seen))
+
+    async def leds_after(packet):
+        await drv.send_now(packet)
+        await Timer(2, "us")
+        await ReadOnly()
+        return int(dut.status_leds.value)
+
+    async def reset_dark():
+        await reset_and_ready(dut, drv)
+        await ReadOnly()
+        assert int(dut.status_leds.value) == 0
+        await Timer(1, "ns")
+
     await reset_and_ready(dut, drv)
-    await drv.send_now(Packet(CONFIG.rx_key_base | 24))
-    await Timer(2, "us")
-    await ReadOnly()
-    assert int(dut.status_leds.value) == 0b10
-    await reset_and_ready(dut, drv)
-    await ReadOnly()
-    assert int(dut.status_leds.value) == 0
-    await Timer(1, "ns")
-    await drv.send_now(Packet(3, header=Packet(3).header_byte() ^ 1))
-    await Timer(2, "us")
-    await ReadOnly()
-    assert int(dut.status_leds.value) == 0b01
-    await reset_and_ready(dut, drv)
-    await ReadOnly()
-    assert int(dut.status_leds.value) == 0
-    await Timer(1, "ns")
+    assert await leds_after(Packet(CONFIG.rx_key_base | 24)) == 0b10
+    await reset_dark()
+    assert await leds_after(Packet(3, header=Packet(3).header_byte() ^ 1)) == 0b01
+    await reset_dark()
     mon.drop_next_ack()
     await press(dut, "up")
     await ReadOnly()
